@@ -1,0 +1,33 @@
+"""BDDL: LIBERO's task files, parsed with a lark grammar into an immutable pydantic `Scene`."""
+
+from aas_plan.bddl.errors import BDDLError, BDDLWarning
+from aas_plan.bddl.model import (
+    PREDICATE_ARITY,
+    And,
+    Atom,
+    Formula,
+    Not,
+    Or,
+    Region,
+    Scene,
+    Span,
+)
+from aas_plan.bddl.parser import load_bddl, parse_bddl
+from aas_plan.bddl.writer import save_bddl
+
+__all__ = [
+    "PREDICATE_ARITY",
+    "And",
+    "Atom",
+    "BDDLError",
+    "BDDLWarning",
+    "Formula",
+    "Not",
+    "Or",
+    "Region",
+    "Scene",
+    "Span",
+    "load_bddl",
+    "parse_bddl",
+    "save_bddl",
+]

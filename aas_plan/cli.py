@@ -1,0 +1,117 @@
+"""The ``aas-plan`` command line. Exit codes: 0 ok, 2 bad input (file or usage)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl
+from aas_plan.bddl.model import formula_atoms
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+
+
+def _load(path: str, strict: bool) -> tuple[Scene | None, list[str]]:
+    """Parse one file; returns the scene (None on error) and the messages to print."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", BDDLWarning)
+        try:
+            scene = load_bddl(path, strict=strict)
+        except BDDLError as err:
+            return None, [str(err)]
+    notes = [str(w.message) for w in caught if issubclass(w.category, BDDLWarning)]
+    return scene, notes
+
+
+def summary(scene: Scene, path: str) -> str:
+    """One line that says what a task holds."""
+    goal = sum(1 for _ in formula_atoms(scene.goal))
+    counts = ", ".join(
+        f"{n} {what}{'' if n == 1 else 's'}"
+        for n, what in (
+            (len(scene.objects), "object"),
+            (len(scene.fixtures), "fixture"),
+            (len(scene.regions), "region"),
+            (len(scene.init), "init atom"),
+            (goal, "goal atom"),
+        )
+    )
+    return f'{path}: {scene.problem}: {counts} — "{scene.language}"'
+
+
+def _print_err(text: str) -> None:
+    sys.stderr.write(text.encode("utf-8", "backslashreplace").decode("utf-8") + "\n")
+
+
+def cmd_parse(args: argparse.Namespace) -> int:
+    """``aas-plan parse``: summaries, one scene as JSON, or a whole tree checked."""
+    if args.check:
+        root = Path(args.check)
+        if not root.is_dir():
+            _print_err(f"{root}: error: not a directory")
+            return EXIT_BAD_INPUT
+        files = sorted(str(p) for p in root.rglob("*.bddl"))
+        failed = warned = 0
+        for path in files:
+            scene, notes = _load(path, args.strict)
+            for note in notes:
+                _print_err(note)
+            failed += scene is None
+            warned += scene is not None and bool(notes)
+        tail = f" ({warned} with warnings)" if warned else ""
+        print(f"{len(files) - failed} ok{tail}, {failed} failed")
+        return EXIT_BAD_INPUT if failed else EXIT_OK
+    if not args.files:
+        _print_err("aas-plan parse: error: give BDDL files, or --check DIR")
+        return EXIT_BAD_INPUT
+    if args.json and len(args.files) != 1:
+        _print_err("aas-plan parse: error: --json takes exactly one file")
+        return EXIT_BAD_INPUT
+    status = EXIT_OK
+    for path in args.files:
+        scene, notes = _load(path, args.strict)
+        for note in notes:
+            _print_err(note)
+        if scene is None:
+            status = EXIT_BAD_INPUT
+        elif args.json:
+            print(scene.model_dump_json(indent=2))
+        else:
+            print(summary(scene, path))
+    return status
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = sub.add_parser("parse", help="parse BDDL files and print a summary or JSON")
+    p.add_argument("files", nargs="*", metavar="FILE", help="BDDL files")
+    p.add_argument("--json", action="store_true", help="print the scene of one file as JSON")
+    p.add_argument("--check", metavar="DIR", help="parse every .bddl under DIR; report N ok, M failed")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="treat doubtful values LIBERO accepts (undeclared region targets, inverted ranges) as errors",
+    )
+    p.set_defaults(run=cmd_parse)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
