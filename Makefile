@@ -18,7 +18,7 @@ $(CORE): pyproject.toml | $(BIN)/python
 	touch $@
 
 $(TEST): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev,libero]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners]'
 	touch $@ $(CORE)
 
 demo: $(CORE)
@@ -37,6 +37,7 @@ test: lint typecheck pytest
 
 bench: $(TEST)
 	$(BIN)/python benchmarks/parse.py
+	$(BIN)/python benchmarks/plan.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

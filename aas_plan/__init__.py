@@ -1,11 +1,31 @@
 """aas_plan: Atomic Action Slicing for LIBERO — typed, planner-aligned atomic actions.
 
-The pipeline reads left to right: `load_bddl` (a LIBERO task as a typed `Scene`) → planning
-→ segmentation → verification on replayed MuJoCo states.
+The pipeline reads left to right: `load_bddl` (a LIBERO task as a typed `Scene`) → `plan`
+(a validated sequence of atomic options from the schema Σ) → segmentation → verification on
+replayed MuJoCo states.
 """
 
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
+from aas_plan.domain import to_pddl, to_up
+from aas_plan.planning import NoPlan, Plan, PlannerError, Step, plan
+from aas_plan.schema import LIBERO_SCHEMA, Schema
 
 __version__ = "0.1.0"
 
-__all__ = ["BDDLError", "BDDLWarning", "Scene", "load_bddl", "parse_bddl", "save_bddl"]
+__all__ = [
+    "LIBERO_SCHEMA",
+    "BDDLError",
+    "BDDLWarning",
+    "NoPlan",
+    "Plan",
+    "PlannerError",
+    "Scene",
+    "Schema",
+    "Step",
+    "load_bddl",
+    "parse_bddl",
+    "plan",
+    "save_bddl",
+    "to_pddl",
+    "to_up",
+]

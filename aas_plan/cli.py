@@ -1,18 +1,24 @@
-"""The ``aas-plan`` command line. Exit codes: 0 ok, 2 bad input (file or usage)."""
+"""The ``aas-plan`` command line. Exit codes: 0 ok, 2 bad input (file or usage), 3 no plan."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl
 from aas_plan.bddl.model import formula_atoms
+from aas_plan.domain import SceneError, domain_text, to_pddl
+from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
+from aas_plan.schema import LIBERO_SCHEMA
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
+EXIT_NO_PLAN = 3
 
 
 def _load(path: str, strict: bool) -> tuple[Scene | None, list[str]]:
@@ -85,6 +91,66 @@ def cmd_parse(args: argparse.Namespace) -> int:
     return status
 
 
+def _scene_or_exit(path: str, strict: bool = False) -> Scene | None:
+    scene, notes = _load(path, strict)
+    for note in notes:
+        _print_err(note)
+    return scene
+
+
+def cmd_domain(args: argparse.Namespace) -> int:
+    """``aas-plan domain``: the PDDL domain generated from the schema."""
+    text = domain_text(LIBERO_SCHEMA)
+    if args.output:
+        write_text_atomic(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def cmd_pddl(args: argparse.Namespace) -> int:
+    """``aas-plan pddl FILE -o DIR``: domain.pddl and problem.pddl for one task."""
+    scene = _scene_or_exit(args.file)
+    if scene is None:
+        return EXIT_BAD_INPUT
+    try:
+        domain, problem = to_pddl(scene)
+    except SceneError as err:
+        _print_err(f"{args.file}: error: {err}")
+        return EXIT_BAD_INPUT
+    out = Path(args.output)
+    write_text_atomic(out / "domain.pddl", domain)
+    write_text_atomic(out / "problem.pddl", problem)
+    print(f"wrote {out / 'domain.pddl'} and {out / 'problem.pddl'}")
+    return EXIT_OK
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``aas-plan plan FILE``: numbered atomic steps with their language, or JSON."""
+    scene = _scene_or_exit(args.file)
+    if scene is None:
+        return EXIT_BAD_INPUT
+    try:
+        result = plan(scene, planner=args.planner, time_limit=args.time_limit)
+    except PlannerError as err:
+        _print_err(f"aas-plan plan: error: {err}")
+        return EXIT_BAD_INPUT
+    if isinstance(result, NoPlan):
+        detail = "; ".join(result.blocked)
+        _print_err(f"{args.file}: no plan: {result.reason}" + (f": {detail}" if detail else ""))
+        return EXIT_NO_PLAN
+    if args.json:
+        print(json.dumps(result.to_json_dict(), indent=2))
+        return EXIT_OK
+    print(
+        f'{scene.problem}: "{scene.language}" ({result.planner}, {len(result)} steps, '
+        f"{'valid' if result.valid else 'INVALID: ' + str(result.validation.reason)})"
+    )
+    for i, step in enumerate(result.steps, start=1):
+        print(f"{i:3d}. {step}  — {step.text}")
+    return EXIT_OK if result.valid else EXIT_NO_PLAN
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
@@ -99,6 +165,22 @@ def build_parser() -> argparse.ArgumentParser:
         help="treat doubtful values LIBERO accepts (undeclared region targets, inverted ranges) as errors",
     )
     p.set_defaults(run=cmd_parse)
+
+    p = sub.add_parser("domain", help="print (or write) the PDDL domain generated from the schema")
+    p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.set_defaults(run=cmd_domain)
+
+    p = sub.add_parser("pddl", help="write domain.pddl and problem.pddl for a task")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    p.set_defaults(run=cmd_pddl)
+
+    p = sub.add_parser("plan", help="plan a task as atomic steps")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default) or 'up:<engine>'")
+    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    p.set_defaults(run=cmd_plan)
     return parser
 
 

@@ -47,3 +47,26 @@ def libero_parser() -> tuple[Callable[[str], dict[str, Any]], Callable[[str], di
 def kitchen4(libero_files: list[Path]) -> Path:
     """libero_10 KITCHEN_SCENE4: the bowl goes into the open bottom drawer, which then closes."""
     return next(p for p in libero_files if p.parent.name == "libero_10" and "KITCHEN_SCENE4_put" in p.name)
+
+
+STANDARD_SUITES = ("libero_10", "libero_goal", "libero_spatial", "libero_object", "libero_90")
+
+
+@pytest.fixture(scope="session")
+def standard_tasks(libero_files: list[Path]) -> list[Path]:
+    """The 130 tasks of LIBERO's five standard suites."""
+    tasks = [p for p in libero_files if p.parent.name in STANDARD_SUITES]
+    assert len(tasks) == 130
+    return tasks
+
+
+@pytest.fixture(scope="session")
+def libero_task(libero_files: list[Path]) -> Callable[[str, str], Path]:
+    """Find a shipped task by suite and a unique part of its file name."""
+
+    def find(suite: str, part: str) -> Path:
+        found = [p for p in libero_files if p.parent.name == suite and part in p.name]
+        assert len(found) == 1, (suite, part, found)
+        return found[0]
+
+    return find

@@ -84,3 +84,47 @@ def test_check_every_libero_file(libero_files: list[Path], capsys: pytest.Captur
     assert capsys.readouterr().out.strip() == "724 ok (51 with warnings), 0 failed"
     assert main(["parse", "--check", str(root), "--strict"]) == 2
     assert capsys.readouterr().out.strip() == "673 ok, 51 failed"
+
+
+def test_plan_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(TASK)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "(pyperplan, 4 steps, valid)" in out[0]
+    assert (
+        out[1].strip() == "1. open(wooden_cabinet_1_bottom_region)  — open the bottom drawer of the cabinet"
+    )
+    assert main(["plan", str(TASK), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) == {"task", "language", "planner", "steps", "valid"}
+    assert data["task"] == "kitchen_bowl_in_drawer" and data["valid"] is True
+    assert data["steps"][2] == {
+        "op": "place_in",
+        "args": ["akita_black_bowl_1", "wooden_cabinet_1_bottom_region"],
+        "text": "put the black bowl in the bottom drawer of the cabinet",
+    }
+
+
+def test_plan_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    unreachable = tmp_path / "stove.bddl"
+    unreachable.write_text(TASK.read_text().replace("(Close wooden", "(Turnon wooden"))
+    assert main(["plan", str(unreachable)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"{unreachable}: no plan: goal out of reach: (turnon wooden_cabinet_1_bottom_region): "
+        "wooden_cabinet_1_bottom_region (a region) cannot be turned on or off"
+    ]
+    broken = tmp_path / "broken.bddl"
+    broken.write_text("(define")
+    assert main(["plan", str(broken)]) == 2
+    assert capsys.readouterr().err.startswith(f"{broken}:1:8: error:")
+
+
+def test_pddl_and_domain_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["pddl", str(TASK), "-o", str(tmp_path / "out")]) == 0
+    domain = (tmp_path / "out" / "domain.pddl").read_text()
+    problem = (tmp_path / "out" / "problem.pddl").read_text()
+    assert domain == (ROOT / "domains" / "libero.pddl").read_text()
+    assert "(closed wooden_cabinet_1_bottom_region)" in problem and "(:domain libero)" in problem
+    assert main(["domain"]) == 0
+    assert capsys.readouterr().out.endswith(domain)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["domain.pddl", "problem.pddl"]

@@ -1,0 +1,25 @@
+"""A scene as a planning problem: PDDL text and unified-planning objects, from the schema."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Problem, SceneError, scene_problem
+from aas_plan.domain.pddl import domain_text, problem_text
+from aas_plan.domain.up import up_problem
+from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.model import Schema
+
+
+def to_pddl(scene: Scene, schema: Schema = LIBERO_SCHEMA) -> tuple[str, str]:
+    """``(domain_text, problem_text)``: typed STRIPS PDDL that pyperplan and UP read."""
+    return domain_text(schema), problem_text(scene_problem(scene), schema.name)
+
+
+def to_up(scene: Scene, schema: Schema = LIBERO_SCHEMA) -> Any:
+    """The scene as a ``unified_planning.model.Problem`` (the same one UP reads from `to_pddl`)."""
+    return up_problem(schema, scene_problem(scene))
+
+
+__all__ = ["Problem", "SceneError", "domain_text", "problem_text", "scene_problem", "to_pddl", "to_up"]

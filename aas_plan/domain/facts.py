@@ -1,0 +1,172 @@
+"""A scene as a planning problem over the schema: typed objects, initial facts and goal facts.
+
+Capabilities come from the catalog; the world is closed as LIBERO builds scenes (an openable
+unit not listed ``Open`` in ``:init`` starts closed, a switchable one not ``Turnon`` starts off).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from aas_plan.bddl.model import Atom, Scene
+from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
+
+Fact = tuple[str, ...]
+
+#: How a LIBERO goal or init atom reads in the schema's predicates.
+LIBERO_TO_SCHEMA = {
+    "on": "on",
+    "in": "in",
+    "open": "opened",
+    "close": "closed",
+    "turnon": "turned_on",
+    "turnoff": "turned_off",
+    "up": "grasped",
+}
+
+
+@dataclass(frozen=True)
+class Problem:
+    """What the planners see: objects by type, initial facts, goal facts, readable names."""
+
+    name: str
+    objects: dict[str, str]
+    init: frozenset[Fact]
+    goal: tuple[Fact, ...]
+    readable: dict[str, str] = field(default_factory=dict)
+    #: Workspace areas (table regions): too plain to name in "pick up the … from the …".
+    plain: frozenset[str] = frozenset()
+    #: Goal facts that became schema facts, with the LIBERO atom each came from.
+    goal_sources: tuple[tuple[Fact, Atom], ...] = ()
+
+
+class SceneError(ValueError):
+    """The scene uses something the catalog does not know."""
+
+
+def _region_role(scene: Scene, key: str, catalog: Catalog) -> RegionRole | None:
+    region = scene.regions[key]
+    category = scene.category_of(region.target)
+    if category in catalog.workspaces:
+        return RegionRole(role="support", name=_zone_name(region.name, catalog.workspaces[category].name))
+    return catalog.category(category).regions.get(region.name)
+
+
+_SIDE = re.compile(r"^(?P<what>.+)_(?P<side>left|right|front|back|behind)$")
+
+
+def _zone_name(region: str, table: str) -> str:
+    """``plate_right_region`` → "right of the plate"; others → "<words> area of the table"."""
+    stem = region.removesuffix("_region")
+    side = _SIDE.match(stem)
+    if side:
+        return f"{side['side']} of the {side['what'].replace('_', ' ')}"
+    return f"{stem.replace('_', ' ')} area of the {table}"
+
+
+def _readable(scene: Scene, catalog: Catalog) -> dict[str, str]:
+    names: dict[str, str] = {}
+    by_category: dict[str, list[str]] = {}
+    for name, category in scene.objects.items():
+        by_category.setdefault(category, []).append(name)
+    for category, members in by_category.items():
+        base = catalog.category(category).name
+        for i, name in enumerate(members, start=1):
+            names[name] = base if len(members) == 1 else f"{base} {i}"
+    for name, category in scene.fixtures.items():
+        workspace = catalog.workspaces.get(category)
+        names[name] = workspace.name if workspace else catalog.category(category).name
+    for key in _live_regions(scene):
+        role = _region_role(scene, key, catalog)
+        names[key] = role.name if role else key.replace("_", " ")
+    return names
+
+
+def _live_regions(scene: Scene) -> list[str]:
+    """Regions whose target exists (LIBERO drops the others)."""
+    declared = set(scene.objects) | set(scene.fixtures)
+    return [k for k, r in scene.regions.items() if r.target in declared]
+
+
+def scene_problem(scene: Scene, catalog: Catalog | None = None) -> Problem:
+    """Ground a scene into the schema's terms (raises `SceneError` for unknown categories)."""
+    catalog = catalog or load_catalog()
+    try:
+        return _build(scene, catalog)
+    except KeyError as err:
+        raise SceneError(f"{scene.source or scene.problem}: {err.args[0]}") from None
+
+
+def _build(scene: Scene, catalog: Catalog) -> Problem:
+    objects: dict[str, str] = {}
+    facts: set[Fact] = {("hand_empty",)}
+    openable: dict[str, str] = {}  # unit -> the container its door gives access to
+    for name in scene.objects:
+        objects[name] = "movable"
+        facts.add(("support", name))
+    for name, category in scene.fixtures.items():
+        objects[name] = "fixture"
+        if category in catalog.workspaces:
+            continue
+        cat = catalog.category(category)
+        if cat.openable:
+            openable[name] = name
+        if cat.switchable:
+            facts.add(("switchable", name))
+    for key in _live_regions(scene):
+        objects[key] = "region"
+        role = _region_role(scene, key, catalog)
+        if role is None:
+            continue
+        facts.add((role.role, key))
+        if role.role == "container":  # LIBERO's On holds for a thing resting inside a region too
+            facts.add(("support", key))
+        if role.door == "region":
+            openable[key] = key
+        elif role.door == "fixture":
+            openable[scene.regions[key].target] = key
+    behind_door = {c for c in openable.values() if objects.get(c) == "region"}
+    for unit, container in openable.items():
+        facts.update({("openable", unit), ("door_of", unit, container)})
+
+    init_atoms = {(a.predicate, *a.args) for a in scene.init}
+    for unit, container in openable.items():
+        if ("open", unit) in init_atoms:
+            facts.update({("opened", unit), ("accessible", container)})
+        else:
+            facts.add(("closed", unit))
+    for name in scene.fixtures:
+        if ("switchable", name) in facts:
+            facts.add(("turned_on", name) if ("turnon", name) in init_atoms else ("turned_off", name))
+    for name in objects:
+        if name not in behind_door:
+            facts.add(("accessible", name))
+
+    stacked_on: set[str] = set()
+    for atom in scene.init:
+        if atom.predicate in ("on", "in"):
+            thing, place = atom.args
+            facts.add((atom.predicate, thing, place))
+            if objects.get(thing) == "movable":
+                facts.add(("at", thing, place))
+                stacked_on.add(place)
+    facts.update(("clear", n) for n in objects if n not in stacked_on)
+
+    goal_sources = []
+    for atom in scene.goal_atoms():
+        fact = (LIBERO_TO_SCHEMA[atom.predicate], *atom.args)
+        goal_sources.append((fact, atom))
+    return Problem(
+        name=scene.problem,
+        objects=objects,
+        init=frozenset(facts),
+        goal=tuple(f for f, _ in goal_sources),
+        readable=_readable(scene, catalog),
+        plain=frozenset(
+            k
+            for k in _live_regions(scene)
+            if scene.category_of(scene.regions[k].target) in catalog.workspaces
+        ),
+        goal_sources=tuple(goal_sources),
+    )

@@ -1,0 +1,157 @@
+"""Classical planning (Stage I): embedded pyperplan A* + LM-cut, or any installed UP engine.
+
+Every plan is checked by UP's sequential plan validator before it is returned.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.pddl import domain_text, problem_text
+from aas_plan.domain.up import up_problem
+from aas_plan.planning.diagnose import blocked_goals
+from aas_plan.planning.result import NoPlan, Plan, Step, Validation
+from aas_plan.schema.language import render
+from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.model import Schema
+
+#: Seconds a search may take before it gives up with a `NoPlan`.
+DEFAULT_TIME_LIMIT = 30.0
+
+
+class PlannerError(ValueError):
+    """The planner asked for is unknown or not installed."""
+
+
+class _OutOfTime(Exception):
+    pass
+
+
+def _pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
+    """Optimal plan via pyperplan's Python API: A* with the admissible LM-cut heuristic."""
+    from pyperplan import grounding
+    from pyperplan.heuristics.lm_cut import LmCutHeuristic
+    from pyperplan.pddl.parser import Parser
+    from pyperplan.search.a_star import astar_search
+
+    parser = Parser(None)
+    parser.domInput = domain
+    parsed_domain = parser.parse_domain(read_from_file=False)
+    parser.probInput = problem
+    task = grounding.ground(parser.parse_problem(parsed_domain, read_from_file=False))
+    task.operators.sort(key=lambda op: op.name)  # grounding order follows set order: fix it
+
+    class Timed(LmCutHeuristic):  # type: ignore[misc]
+        def __call__(self, node: Any) -> Any:
+            if time.monotonic() > deadline:
+                raise _OutOfTime
+            return super().__call__(node)
+
+    solution = astar_search(task, Timed(task))
+    if solution is None:
+        return None
+    return [tuple(op.name.strip("()").split()) for op in solution]
+
+
+def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]] | None:
+    from unified_planning.engines import PlanGenerationResultStatus as Status
+    from unified_planning.shortcuts import OneshotPlanner, get_environment
+
+    try:
+        planner = OneshotPlanner(name=engine)
+    except Exception:  # UP raises its own error types for unknown engines
+        factory = get_environment().factory
+        known = [e for e in factory.engines if factory.engine(e).is_oneshot_planner()]
+        raise PlannerError(f"UP engine {engine!r} is not installed; installed: {known}") from None
+    # A real (temporary) file: some engines hand it to a subprocess; nothing is left behind.
+    with planner, tempfile.TemporaryFile("w+") as log:
+        try:
+            result = planner.solve(up, timeout=time_limit, output_stream=log)
+        except Exception as err:
+            raise PlannerError(f"UP engine {engine!r} failed: {err}") from err
+    if result.status == Status.TIMEOUT:
+        raise _OutOfTime
+    if result.plan is None:
+        return None
+    return [(a.action.name, *(str(p) for p in a.actual_parameters)) for a in result.plan.actions]
+
+
+def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
+    """Check a ground plan on the UP problem with UP's sequential plan validator."""
+    from unified_planning.plans import ActionInstance, SequentialPlan
+    from unified_planning.shortcuts import PlanValidator
+
+    plan = SequentialPlan(
+        [ActionInstance(up.action(s[0]), [up.object(a) for a in s[1:]]) for s in ground_steps]
+    )
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        result = validator.validate(up, plan)
+    reason = None if result.status.name == "VALID" else str(result.reason or result.status.name)
+    return Validation(valid=reason is None, engine="up:sequential_plan_validator", reason=reason)
+
+
+def _steps(schema: Schema, problem: Problem, ground: list[tuple[str, ...]]) -> tuple[Step, ...]:
+    steps = []
+    for op_name, *args in ground:
+        op = schema.operator(op_name)
+        visible = tuple(a for p, a in zip(op.params, args, strict=True) if not p.implied)
+        steps.append(
+            Step(
+                op=op_name,
+                args=visible,
+                text=render(op, args, problem.readable, problem.plain),
+                ground=tuple(args),
+            )
+        )
+    return tuple(steps)
+
+
+def plan(
+    scene: Scene,
+    planner: str = "pyperplan",
+    *,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    schema: Schema = LIBERO_SCHEMA,
+) -> Plan | NoPlan:
+    """Plan a scene's goal as atomic steps; ``planner`` is ``"pyperplan"`` or ``"up:<engine>"``.
+
+    Returns a `Plan` validated by UP, or a `NoPlan` naming the blocked goal atoms (or the time
+    limit). An unknown or missing planner raises `PlannerError`.
+    """
+    if planner != "pyperplan" and not planner.startswith("up:"):
+        raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan' or 'up:<engine>'")
+    task = Path(scene.source).stem if scene.source else scene.problem
+    try:
+        problem = scene_problem(scene)
+    except ValueError as err:  # a goal with or/not, or a category the catalog lacks
+        return NoPlan(task=task, planner=planner, reason=str(err))
+    blocked = blocked_goals(problem)
+    if blocked:
+        return NoPlan(task=task, planner=planner, reason="goal out of reach", blocked=tuple(blocked))
+    up = up_problem(schema, problem)
+    try:
+        if planner == "pyperplan":
+            deadline = time.monotonic() + time_limit
+            ground = _pyperplan(domain_text(schema), problem_text(problem, schema.name), deadline)
+        else:
+            ground = _up_engine(planner.removeprefix("up:"), up, time_limit)
+    except _OutOfTime:
+        return NoPlan(task=task, planner=planner, reason=f"no plan found within {time_limit:g} s")
+    if ground is None:
+        return NoPlan(
+            task=task,
+            planner=planner,
+            reason="no sequence of atomic actions reaches the goal (search space exhausted)",
+        )
+    return Plan(
+        task=task,
+        language=scene.language,
+        planner=planner,
+        steps=_steps(schema, problem, ground),
+        validation=validate(up, ground),
+    )

@@ -1,0 +1,146 @@
+"""The default LIBERO schema Σ: seven options for one Panda arm with one hand.
+
+Preconditions keep plans executable: one hand (pick needs it empty, place needs the object held,
+open/close/turn need it empty), nothing stacked on a picked object, and a container behind a
+door (a drawer, the microwave) must be open to pick from or place into.
+Negation is encoded with complementary predicates (opened/closed, turned_on/turned_off) so the
+domain is positive STRIPS, which pyperplan accepts.
+"""
+
+from __future__ import annotations
+
+from aas_plan.schema.model import Duration, Lit, Operator, Param, Predicate, Schema
+
+
+def _lit(text: str) -> Lit:
+    """``"in ?o ?c"`` or ``"not grasped ?o"`` → `Lit`."""
+    words = text.split()
+    positive = words[0] != "not"
+    words = words if positive else words[1:]
+    return Lit(predicate=words[0], args=tuple(words[1:]), positive=positive)
+
+
+def _lits(*texts: str) -> tuple[Lit, ...]:
+    return tuple(_lit(t) for t in texts)
+
+
+def _params(*specs: str) -> tuple[Param, ...]:
+    """``"?o:movable"``, ``"?c:thing:implied"`` → params."""
+    out = []
+    for spec in specs:
+        name, typ, *flag = spec.split(":")
+        out.append(Param(name=name, type=typ, implied=flag == ["implied"]))
+    return tuple(out)
+
+
+def _pred(name: str, *params: str, static: bool = False, doc: str = "") -> Predicate:
+    return Predicate(name=name, params=_params(*params), static=static, doc=doc)
+
+
+TYPES: dict[str, str | None] = {
+    "thing": None,
+    "movable": "thing",
+    "fixture": "thing",
+    "region": "thing",
+}
+
+PREDICATES = (
+    _pred("on", "?x:thing", "?y:thing", doc="LIBERO On: ?x rests on object, fixture or region ?y"),
+    _pred("in", "?x:thing", "?r:thing", doc="LIBERO In: ?x is inside region ?r"),
+    _pred("at", "?x:movable", "?l:thing", doc="?x is on or in ?l (where a pick takes it from)"),
+    _pred("grasped", "?x:movable", doc="the hand holds ?x"),
+    _pred("hand_empty", doc="the hand holds nothing"),
+    _pred("clear", "?x:thing", doc="nothing is stacked on ?x"),
+    _pred("accessible", "?l:thing", doc="the hand can reach into ?l (no closed door in front)"),
+    _pred("opened", "?u:thing", doc="LIBERO Open of an articulated unit"),
+    _pred("closed", "?u:thing", doc="LIBERO Close of an articulated unit"),
+    _pred("turned_on", "?u:thing", doc="LIBERO TurnOn of a switchable fixture"),
+    _pred("turned_off", "?u:thing", doc="LIBERO TurnOff of a switchable fixture"),
+    _pred("support", "?l:thing", static=True, doc="things can be placed on ?l"),
+    _pred("container", "?r:region", static=True, doc="things can be placed in ?r"),
+    _pred("openable", "?u:thing", static=True, doc="?u opens and closes (a drawer, a microwave)"),
+    _pred("door_of", "?u:thing", "?c:thing", static=True, doc="opening ?u gives access to ?c"),
+    _pred("switchable", "?u:thing", static=True, doc="?u turns on and off (a stove)"),
+)
+
+OPERATORS = (
+    Operator(
+        name="pick",
+        params=_params("?o:movable", "?l:thing"),
+        pre=_lits("hand_empty", "at ?o ?l", "clear ?o", "accessible ?l"),
+        add=_lits("grasped ?o", "clear ?l"),
+        delete=_lits("hand_empty", "at ?o ?l", "on ?o ?l", "in ?o ?l"),
+        termination=_lits("grasped ?o", "not on ?o ?l", "not in ?o ?l"),
+        duration=Duration(min_frames=20, max_frames=100),
+        template="pick up the {o}[ from the {l}]",
+        doc="approach, grasp and lift ?o from where it lies",
+    ),
+    Operator(
+        name="place_on",
+        params=_params("?o:movable", "?t:thing"),
+        pre=_lits("grasped ?o", "support ?t", "accessible ?t"),
+        add=_lits("on ?o ?t", "at ?o ?t", "hand_empty"),
+        delete=_lits("grasped ?o", "clear ?t"),
+        termination=_lits("on ?o ?t", "not grasped ?o"),
+        duration=Duration(min_frames=20, max_frames=100),
+        template="put the {o} on the {t}",
+        doc="carry ?o above ?t, lower it and release",
+    ),
+    Operator(
+        name="place_in",
+        params=_params("?o:movable", "?c:region"),
+        pre=_lits("grasped ?o", "container ?c", "accessible ?c"),
+        add=_lits("in ?o ?c", "at ?o ?c", "hand_empty"),
+        delete=_lits("grasped ?o"),
+        termination=_lits("in ?o ?c", "not grasped ?o"),
+        duration=Duration(min_frames=30, max_frames=120),
+        template="put the {o} in the {c}",
+        doc="carry ?o into the open container ?c and release",
+    ),
+    Operator(
+        name="open",
+        params=_params("?u:thing", "?c:thing:implied"),
+        pre=_lits("hand_empty", "openable ?u", "closed ?u", "door_of ?u ?c"),
+        add=_lits("opened ?u", "accessible ?c"),
+        delete=_lits("closed ?u"),
+        termination=_lits("opened ?u"),
+        duration=Duration(min_frames=30, max_frames=150),
+        template="open the {u}",
+        doc="pull the drawer or door of ?u open",
+    ),
+    Operator(
+        name="close",
+        params=_params("?u:thing", "?c:thing:implied"),
+        pre=_lits("hand_empty", "openable ?u", "opened ?u", "door_of ?u ?c"),
+        add=_lits("closed ?u"),
+        delete=_lits("opened ?u", "accessible ?c"),
+        termination=_lits("closed ?u"),
+        duration=Duration(min_frames=20, max_frames=120),
+        template="close the {u}",
+        doc="push the drawer or door of ?u shut",
+    ),
+    Operator(
+        name="turn_on",
+        params=_params("?u:thing"),
+        pre=_lits("hand_empty", "switchable ?u", "turned_off ?u"),
+        add=_lits("turned_on ?u"),
+        delete=_lits("turned_off ?u"),
+        termination=_lits("turned_on ?u"),
+        duration=Duration(min_frames=15, max_frames=80),
+        template="turn on the {u}",
+        doc="turn the knob of ?u on",
+    ),
+    Operator(
+        name="turn_off",
+        params=_params("?u:thing"),
+        pre=_lits("hand_empty", "switchable ?u", "turned_on ?u"),
+        add=_lits("turned_off ?u"),
+        delete=_lits("turned_on ?u"),
+        termination=_lits("turned_off ?u"),
+        duration=Duration(min_frames=15, max_frames=80),
+        template="turn off the {u}",
+        doc="turn the knob of ?u off",
+    ),
+)
+
+LIBERO_SCHEMA = Schema(name="libero", types=TYPES, predicates=PREDICATES, operators=OPERATORS)
