@@ -308,10 +308,27 @@ def test_up_engines_agree_with_pyperplan(standard_tasks: list[Path]) -> None:
         assert theirs.planner == "up:fast-downward-opt"
 
 
-def test_pddl_text_reads_back_in_up_as_the_same_problem() -> None:
+def _same_problem_as_up_reads_it(scene: Scene) -> None:
     from unified_planning.io import PDDLReader
 
+    ours = to_up(scene)
+    theirs = PDDLReader().parse_problem_string(*to_pddl(scene))
+    assert {str(o) for o in theirs.all_objects} == {str(o) for o in ours.all_objects}
+    assert [str(f) for f in theirs.fluents] == [str(f) for f in ours.fluents]
+    assert [str(a) for a in theirs.actions] == [str(a) for a in ours.actions]
+    assert {str(k): str(v) for k, v in theirs.explicit_initial_values.items()} == {
+        str(k): str(v) for k, v in ours.explicit_initial_values.items()
+    }
+    assert [str(g) for g in theirs.goals] == [str(g) for g in ours.goals]
+    assert theirs == ours
+
+
+def test_pddl_text_reads_back_in_up_as_the_same_problem() -> None:
     for path in sorted((ROOT / "bddl").glob("*.bddl")):
-        scene = load_bddl(path)
-        domain, problem = to_pddl(scene)
-        assert PDDLReader().parse_problem_string(domain, problem) == to_up(scene), path.name
+        _same_problem_as_up_reads_it(load_bddl(path))
+
+
+@pytest.mark.libero
+def test_up_problem_equals_pddl_reader_on_libero_tasks(standard_tasks: list[Path]) -> None:
+    for path in standard_tasks[::5]:
+        _same_problem_as_up_reads_it(_load(path))
