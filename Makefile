@@ -38,6 +38,7 @@ test: lint typecheck pytest
 bench: $(TEST)
 	$(BIN)/python benchmarks/parse.py
 	$(BIN)/python benchmarks/plan.py
+	$(BIN)/python benchmarks/htn.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

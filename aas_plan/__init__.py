@@ -1,12 +1,13 @@
 """aas_plan: Atomic Action Slicing for LIBERO — typed, planner-aligned atomic actions.
 
 The pipeline reads left to right: `load_bddl` (a LIBERO task as a typed `Scene`) → `plan`
-(a validated sequence of atomic options from the schema Σ) → segmentation → verification on
-replayed MuJoCo states.
+(a validated sequence of atomic options from the schema Σ) or `decompose` (the same plan as an
+HTN task tree) → segmentation → verification on replayed MuJoCo states.
 """
 
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
 from aas_plan.domain import to_pddl, to_up
+from aas_plan.htn import TaskTree, decompose, to_hddl
 from aas_plan.planning import NoPlan, Plan, PlannerError, Step, plan
 from aas_plan.schema import LIBERO_SCHEMA, Schema
 
@@ -22,10 +23,13 @@ __all__ = [
     "Scene",
     "Schema",
     "Step",
+    "TaskTree",
+    "decompose",
     "load_bddl",
     "parse_bddl",
     "plan",
     "save_bddl",
+    "to_hddl",
     "to_pddl",
     "to_up",
 ]

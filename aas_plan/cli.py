@@ -13,6 +13,8 @@ from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl
 from aas_plan.bddl.model import formula_atoms
 from aas_plan.domain import SceneError, domain_text, to_pddl
+from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
+from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
 from aas_plan.schema import LIBERO_SCHEMA
 
@@ -99,8 +101,8 @@ def _scene_or_exit(path: str, strict: bool = False) -> Scene | None:
 
 
 def cmd_domain(args: argparse.Namespace) -> int:
-    """``aas-plan domain``: the PDDL domain generated from the schema."""
-    text = domain_text(LIBERO_SCHEMA)
+    """``aas-plan domain [--hddl]``: the PDDL (or HDDL) domain generated from the schema."""
+    text = hddl_domain_text(LIBERO_HTN) if args.hddl else domain_text(LIBERO_SCHEMA)
     if args.output:
         write_text_atomic(args.output, text)
     else:
@@ -125,11 +127,45 @@ def cmd_pddl(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_hddl(args: argparse.Namespace) -> int:
+    """``aas-plan hddl FILE -o DIR``: domain.hddl and problem.hddl for one task."""
+    scene = _scene_or_exit(args.file)
+    if scene is None:
+        return EXIT_BAD_INPUT
+    try:
+        domain, problem = to_hddl(scene)
+    except (SceneError, ValueError) as err:
+        _print_err(f"{args.file}: error: {err}")
+        return EXIT_BAD_INPUT
+    out = Path(args.output)
+    write_text_atomic(out / "domain.hddl", domain)
+    write_text_atomic(out / "problem.hddl", problem)
+    print(f"wrote {out / 'domain.hddl'} and {out / 'problem.hddl'}")
+    return EXIT_OK
+
+
+def _print_tree(scene: Scene) -> int:
+    tree = decompose(scene)
+    if isinstance(tree, NoPlan):
+        _print_err(
+            f"{scene.source}: no plan: {tree.reason}"
+            + (f": {'; '.join(tree.blocked)}" if tree.blocked else "")
+        )
+        return EXIT_NO_PLAN
+    print(tree.render())
+    return EXIT_OK if tree.plan.valid else EXIT_NO_PLAN
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     """``aas-plan plan FILE``: numbered atomic steps with their language, or JSON."""
     scene = _scene_or_exit(args.file)
     if scene is None:
         return EXIT_BAD_INPUT
+    if args.tree:
+        if args.planner != "htn":
+            _print_err("aas-plan plan: error: --tree needs --planner htn")
+            return EXIT_BAD_INPUT
+        return _print_tree(scene)
     try:
         result = plan(scene, planner=args.planner, time_limit=args.time_limit)
     except PlannerError as err:
@@ -168,7 +204,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("domain", help="print (or write) the PDDL domain generated from the schema")
     p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
+    p.add_argument("--hddl", action="store_true", help="the HDDL domain (schema + HTN methods)")
     p.set_defaults(run=cmd_domain)
+
+    p = sub.add_parser("hddl", help="write domain.hddl and problem.hddl for a task")
+    p.add_argument("file", metavar="FILE")
+    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    p.set_defaults(run=cmd_hddl)
 
     p = sub.add_parser("pddl", help="write domain.pddl and problem.pddl for a task")
     p.add_argument("file", metavar="FILE")
@@ -177,7 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan a task as atomic steps")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default) or 'up:<engine>'")
+    p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default), 'htn' or 'up:<engine>'")
+    p.add_argument("--tree", action="store_true", help="with --planner htn: print the task tree")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(run=cmd_plan)

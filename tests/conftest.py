@@ -70,3 +70,18 @@ def libero_task(libero_files: list[Path]) -> Callable[[str, str], Path]:
         return found[0]
 
     return find
+
+
+@pytest.fixture(scope="session")
+def classical_plans(libero_files: list[Path]) -> dict[Path, Any]:
+    """The pyperplan result for every shipped task (computed once: ~30 s)."""
+    import warnings
+
+    from aas_plan import BDDLWarning, load_bddl, plan
+
+    results = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BDDLWarning)
+        for path in libero_files:
+            results[path] = plan(load_bddl(path))
+    return results

@@ -128,3 +128,23 @@ def test_pddl_and_domain_commands(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert main(["domain"]) == 0
     assert capsys.readouterr().out.endswith(domain)
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["domain.pddl", "problem.pddl"]
+
+
+def test_htn_tree_and_hddl_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(TASK), "--planner", "htn", "--tree"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "kitchen_bowl_in_drawer (4 steps)"
+    assert (
+        out[1]
+        == "  put_in(akita_black_bowl_1, wooden_cabinet_1_bottom_region) via put_in_fetch_place [steps 1-3]"
+    )
+    assert (
+        out[-1].strip() == "4. close(wooden_cabinet_1_bottom_region) — close the bottom drawer of the cabinet"
+    )
+    assert main(["plan", str(TASK), "--tree"]) == 2
+    assert "--tree needs --planner htn" in capsys.readouterr().err
+    assert main(["hddl", str(TASK), "-o", str(tmp_path)]) == 0
+    problem = (tmp_path / "problem.hddl").read_text()
+    assert "(:htn :parameters () :ordered-subtasks (and" in problem
+    assert problem.index("(put_in akita_black_bowl_1") < problem.index("(make_closed wooden_cabinet_1")
+    assert (tmp_path / "domain.hddl").read_text() == (ROOT / "domains" / "libero.hddl").read_text()

@@ -45,31 +45,35 @@ def _steps(result: Plan) -> list[str]:
 
 @pytest.mark.slow
 @pytest.mark.libero
-def test_every_shipped_task_has_a_valid_plan(libero_files: list[Path]) -> None:
+def test_every_shipped_task_has_a_valid_plan(classical_plans: dict[Path, Plan | NoPlan]) -> None:
     no_plan, invalid, empty = [], [], []
-    for path in libero_files:
-        scene = _load(path)
-        result = plan(scene)
+    for path, result in classical_plans.items():
         if isinstance(result, NoPlan):
             no_plan.append(f"{path.parent.name}/{path.name}: {result.reason} {result.blocked}")
         elif not result.valid:
             invalid.append(f"{path.name}: {result.validation.reason}")
         elif not result.steps:  # only right when the goal already holds in the initial state
-            problem = scene_problem(scene)
+            problem = scene_problem(_load(path))
             assert set(problem.goal) <= problem.init, path
             empty.append(path)
         else:
             assert all(s.text for s in result.steps)
+    assert len(classical_plans) == 724
     assert not invalid, invalid
     assert not no_plan, no_plan
     assert len(empty) < 5, empty
 
 
+@pytest.mark.slow
 @pytest.mark.libero
-def test_standard_suites_plan_lengths(standard_tasks: list[Path]) -> None:
+def test_standard_suites_plan_lengths(
+    standard_tasks: list[Path], classical_plans: dict[Path, Plan | NoPlan]
+) -> None:
     lengths: dict[str, list[int]] = {}
     for path in standard_tasks:
-        lengths.setdefault(path.parent.name, []).append(len(_plan(path)))
+        result = classical_plans[path]
+        assert isinstance(result, Plan)
+        lengths.setdefault(path.parent.name, []).append(len(result))
     assert min(min(v) for v in lengths.values()) >= 1
     mean_long = sum(lengths["libero_10"]) / len(lengths["libero_10"])
     assert 3.0 <= mean_long <= 4.0  # the paper reports 3.46 atomic segments per LIBERO-Long demo

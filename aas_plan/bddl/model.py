@@ -11,6 +11,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
+from pathlib import PurePath
 from typing import Annotated, Any, ClassVar, Generic, Literal, NoReturn, TypeVar, get_args
 
 from pydantic import (
@@ -378,6 +379,11 @@ class Scene(Node):
         if isinstance(self.goal, And) and all(isinstance(c, Atom) for c in self.goal.children):
             return tuple(c for c in self.goal.children if isinstance(c, Atom))
         raise ValueError(f"the goal of {self.problem} is not a conjunction of atoms")
+
+    @property
+    def task_name(self) -> str:
+        """The task's name: its file's stem when it came from a file, else the problem name."""
+        return PurePath(self.source).stem if self.source else self.problem
 
     def span_of(self, name: str) -> Span | None:
         """Where an object or fixture was declared, when the scene came from a file."""

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import tempfile
 import time
-from pathlib import Path
 from typing import Any
 
 from aas_plan.bddl.model import Scene
@@ -15,8 +14,8 @@ from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.planning.diagnose import blocked_goals
-from aas_plan.planning.result import NoPlan, Plan, Step, Validation
-from aas_plan.schema.language import render
+from aas_plan.planning.result import NoPlan, Plan, Validation
+from aas_plan.planning.steps import steps_of
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Schema
 
@@ -32,7 +31,7 @@ class _OutOfTime(Exception):
     pass
 
 
-def _pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
+def search_pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
     """Optimal plan via pyperplan's Python API: A* with the admissible LM-cut heuristic."""
     from pyperplan import grounding
     from pyperplan.heuristics.lm_cut import LmCutHeuristic
@@ -81,6 +80,14 @@ def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]]
     return [(a.action.name, *(str(p) for p in a.actual_parameters)) for a in result.plan.actions]
 
 
+def _htn(problem: Problem) -> list[tuple[str, ...]] | None:
+    from aas_plan.htn.decompose import decompose_problem, leaves
+    from aas_plan.htn.libero import LIBERO_HTN
+
+    nodes = decompose_problem(LIBERO_HTN, problem)
+    return None if nodes is None else [(n.name, *n.args) for n in leaves(nodes)]
+
+
 def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
     """Check a ground plan on the UP problem with UP's sequential plan validator."""
     from unified_planning.plans import ActionInstance, SequentialPlan
@@ -95,22 +102,6 @@ def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
     return Validation(valid=reason is None, engine="up:sequential_plan_validator", reason=reason)
 
 
-def _steps(schema: Schema, problem: Problem, ground: list[tuple[str, ...]]) -> tuple[Step, ...]:
-    steps = []
-    for op_name, *args in ground:
-        op = schema.operator(op_name)
-        visible = tuple(a for p, a in zip(op.params, args, strict=True) if not p.implied)
-        steps.append(
-            Step(
-                op=op_name,
-                args=visible,
-                text=render(op, args, problem.readable, problem.plain),
-                ground=tuple(args),
-            )
-        )
-    return tuple(steps)
-
-
 def plan(
     scene: Scene,
     planner: str = "pyperplan",
@@ -118,14 +109,15 @@ def plan(
     time_limit: float = DEFAULT_TIME_LIMIT,
     schema: Schema = LIBERO_SCHEMA,
 ) -> Plan | NoPlan:
-    """Plan a scene's goal as atomic steps; ``planner`` is ``"pyperplan"`` or ``"up:<engine>"``.
+    """Plan a scene's goal as atomic steps with ``"pyperplan"`` (optimal), ``"htn"`` (the HTN
+    decomposer; `aas_plan.decompose` gives its tree) or ``"up:<engine>"``.
 
     Returns a `Plan` validated by UP, or a `NoPlan` naming the blocked goal atoms (or the time
     limit). An unknown or missing planner raises `PlannerError`.
     """
-    if planner != "pyperplan" and not planner.startswith("up:"):
-        raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan' or 'up:<engine>'")
-    task = Path(scene.source).stem if scene.source else scene.problem
+    if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
+        raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
+    task = scene.task_name
     try:
         problem = scene_problem(scene)
     except ValueError as err:  # a goal with or/not, or a category the catalog lacks
@@ -137,21 +129,24 @@ def plan(
     try:
         if planner == "pyperplan":
             deadline = time.monotonic() + time_limit
-            ground = _pyperplan(domain_text(schema), problem_text(problem, schema.name), deadline)
+            ground = search_pyperplan(domain_text(schema), problem_text(problem, schema.name), deadline)
+        elif planner == "htn":
+            ground = _htn(problem)
         else:
             ground = _up_engine(planner.removeprefix("up:"), up, time_limit)
     except _OutOfTime:
         return NoPlan(task=task, planner=planner, reason=f"no plan found within {time_limit:g} s")
     if ground is None:
-        return NoPlan(
-            task=task,
-            planner=planner,
-            reason="no sequence of atomic actions reaches the goal (search space exhausted)",
+        reason = (
+            "no decomposition of the goal tasks keeps every goal achieved"
+            if planner == "htn"
+            else "no sequence of atomic actions reaches the goal (search space exhausted)"
         )
+        return NoPlan(task=task, planner=planner, reason=reason)
     return Plan(
         task=task,
         language=scene.language,
         planner=planner,
-        steps=_steps(schema, problem, ground),
+        steps=steps_of(schema, problem, ground),
         validation=validate(up, ground),
     )

@@ -9,28 +9,9 @@ domain is positive STRIPS, which pyperplan accepts.
 
 from __future__ import annotations
 
-from aas_plan.schema.model import Duration, Lit, Operator, Param, Predicate, Schema
-
-
-def _lit(text: str) -> Lit:
-    """``"in ?o ?c"`` or ``"not grasped ?o"`` → `Lit`."""
-    words = text.split()
-    positive = words[0] != "not"
-    words = words if positive else words[1:]
-    return Lit(predicate=words[0], args=tuple(words[1:]), positive=positive)
-
-
-def _lits(*texts: str) -> tuple[Lit, ...]:
-    return tuple(_lit(t) for t in texts)
-
-
-def _params(*specs: str) -> tuple[Param, ...]:
-    """``"?o:movable"``, ``"?c:thing:implied"`` → params."""
-    out = []
-    for spec in specs:
-        name, typ, *flag = spec.split(":")
-        out.append(Param(name=name, type=typ, implied=flag == ["implied"]))
-    return tuple(out)
+from aas_plan.schema.model import Duration, Operator, Predicate, Schema
+from aas_plan.schema.notation import lits as _lits
+from aas_plan.schema.notation import params as _params
 
 
 def _pred(name: str, *params: str, static: bool = False, doc: str = "") -> Predicate:
