@@ -12,7 +12,7 @@ from pathlib import Path
 from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl
 from aas_plan.bddl.model import formula_atoms
-from aas_plan.domain import SceneError, domain_text, to_pddl
+from aas_plan.domain import domain_text, to_pddl
 from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
@@ -110,38 +110,31 @@ def cmd_domain(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def cmd_pddl(args: argparse.Namespace) -> int:
-    """``aas-plan pddl FILE -o DIR``: domain.pddl and problem.pddl for one task."""
+def _write_texts(args: argparse.Namespace, suffix: str) -> int:
+    """Write ``domain.<suffix>`` and ``problem.<suffix>`` for one task into ``args.output``."""
     scene = _scene_or_exit(args.file)
     if scene is None:
         return EXIT_BAD_INPUT
     try:
-        domain, problem = to_pddl(scene)
-    except SceneError as err:
+        domain, problem = to_hddl(scene) if suffix == "hddl" else to_pddl(scene)
+    except ValueError as err:  # SceneError: a category the catalog lacks; or a goal with or/not
         _print_err(f"{args.file}: error: {err}")
         return EXIT_BAD_INPUT
     out = Path(args.output)
-    write_text_atomic(out / "domain.pddl", domain)
-    write_text_atomic(out / "problem.pddl", problem)
-    print(f"wrote {out / 'domain.pddl'} and {out / 'problem.pddl'}")
+    for name, text in (("domain", domain), ("problem", problem)):
+        write_text_atomic(out / f"{name}.{suffix}", text)
+    print(f"wrote {out / f'domain.{suffix}'} and {out / f'problem.{suffix}'}")
     return EXIT_OK
+
+
+def cmd_pddl(args: argparse.Namespace) -> int:
+    """``aas-plan pddl FILE -o DIR``: domain.pddl and problem.pddl for one task."""
+    return _write_texts(args, "pddl")
 
 
 def cmd_hddl(args: argparse.Namespace) -> int:
     """``aas-plan hddl FILE -o DIR``: domain.hddl and problem.hddl for one task."""
-    scene = _scene_or_exit(args.file)
-    if scene is None:
-        return EXIT_BAD_INPUT
-    try:
-        domain, problem = to_hddl(scene)
-    except (SceneError, ValueError) as err:
-        _print_err(f"{args.file}: error: {err}")
-        return EXIT_BAD_INPUT
-    out = Path(args.output)
-    write_text_atomic(out / "domain.hddl", domain)
-    write_text_atomic(out / "problem.hddl", problem)
-    print(f"wrote {out / 'domain.hddl'} and {out / 'problem.hddl'}")
-    return EXIT_OK
+    return _write_texts(args, "hddl")
 
 
 def _print_tree(scene: Scene) -> int:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from aas_plan.bddl.model import Span
+
 
 def _printable(line: str) -> str:
     return "".join(c if c.isprintable() else "?" if c != "\t" else " " for c in line)
@@ -53,6 +55,28 @@ class BDDLError(ValueError):
         self.expected = tuple(expected)
         self.excerpt = excerpt(text, line, column or 1) if text is not None and line is not None else None
         super().__init__(str(self))
+
+    @classmethod
+    def at(
+        cls,
+        span: Span | None,
+        message: str,
+        *,
+        file: str | None,
+        text: str,
+        expected: Iterable[str] = (),
+        severity: str = "error",
+    ) -> BDDLError:
+        """An error located at a node's source span (no line or column when it has none)."""
+        return cls(
+            message,
+            file=file,
+            line=span.line if span else None,
+            column=span.column if span else None,
+            expected=expected,
+            text=text,
+            severity=severity,
+        )
 
     @property
     def location(self) -> str:

@@ -400,28 +400,18 @@ def parse_bddl(text: str, source: str | os.PathLike[str] | None = None, *, stric
     try:
         scene = _parser().parse(lexed)
     except _Located as err:
-        span = err.span
-        raise BDDLError(
-            err.message,
-            file=file,
-            line=span.line if span else None,
-            column=span.column if span else None,
-            expected=err.expected,
-            text=text,
-        ) from None
+        raise BDDLError.at(err.span, err.message, file=file, text=text, expected=err.expected) from None
     except (UnexpectedInput, UnexpectedEOF) as err:
         raise _syntax_error(err, text, file) from None
     assert isinstance(scene, Scene)
     for issue in scene_issues(scene):
-        span = issue.span
         lenient = issue.doubtful and not strict
-        located = BDDLError(
+        located = BDDLError.at(
+            issue.span,
             issue.message,
             file=file,
-            line=span.line if span else None,
-            column=span.column if span else None,
-            expected=issue.expected,
             text=text,
+            expected=issue.expected,
             severity="warning" if lenient else "error",
         )
         if not lenient:
