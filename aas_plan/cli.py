@@ -1,4 +1,5 @@
-"""The ``aas-plan`` command line. Exit codes: 0 ok, 2 bad input (file or usage), 3 no plan."""
+"""The ``aas-plan`` command line. Exit codes: 0 ok, 1 segmentation rejected, 2 bad input (file or
+usage), 3 no plan."""
 
 from __future__ import annotations
 
@@ -17,8 +18,11 @@ from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
 from aas_plan.schema import LIBERO_SCHEMA
+from aas_plan.segments import SegmentationError, compare, load_segmentations, mean_metrics, validate
+from aas_plan.segments.metrics import pair_by_demo
 
 EXIT_OK = 0
+EXIT_REJECTED = 1
 EXIT_BAD_INPUT = 2
 EXIT_NO_PLAN = 3
 
@@ -180,6 +184,66 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return EXIT_OK if result.valid else EXIT_NO_PLAN
 
 
+def _plan_labels(path: str) -> list[tuple[str, tuple[str, ...]]]:
+    """The step labels of a plan JSON (what ``aas-plan plan --json`` writes)."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+        return [(str(s["op"]), tuple(str(a) for a in s["args"])) for s in data["steps"]]
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as err:
+        raise SegmentationError(f"{path}: not a plan JSON with steps [{{op, args}}]: {err}") from None
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """``aas-plan validate SEG.json --plan PLAN.json``: the Stage III report (exit 1: rejected)."""
+    try:
+        segmentations = load_segmentations(args.segmentation)
+        labels = _plan_labels(args.plan)
+    except SegmentationError as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    reports = [validate(s, labels, task=args.task) for s in segmentations]
+    if args.json:
+        print(
+            json.dumps(
+                [
+                    {"demo": r.demo, "accepted": r.accepted, "checks": [c.__dict__ for c in r.checks]}
+                    for r in reports
+                ],
+                indent=2,
+            )
+        )
+    else:
+        print("\n".join(str(r) for r in reports))
+    return EXIT_OK if all(r.accepted for r in reports) else EXIT_REJECTED
+
+
+def cmd_metrics(args: argparse.Namespace) -> int:
+    """``aas-plan metrics PRED.json GOLD.json``: the paper's metrics, means over demo pairs."""
+    try:
+        pairs = pair_by_demo(load_segmentations(args.pred), load_segmentations(args.gold))
+    except (SegmentationError, ValueError) as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    per_pair = [compare(p, g) for p, g in pairs]
+    means = mean_metrics(per_pair)
+    if args.json:
+        print(json.dumps({**means, "pairs": len(per_pair)}, indent=2))
+        return EXIT_OK
+    names = {
+        "seq_acc": "SeqAcc",
+        "edit_sim": "EditSim",
+        "cnt_ord": "Cnt/Ord",
+        "iou": "IoU_idx",
+        "mae_start": "MAE start",
+        "mae_end": "MAE end",
+        "mae_dur": "MAE duration",
+    }
+    print(f"{len(per_pair)} demo pair(s)")
+    for key, label in names.items():
+        print(f"  {label:<13} {means[key]:.4f}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
@@ -217,6 +281,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.set_defaults(run=cmd_plan)
+
+    p = sub.add_parser("validate", help="Stage III: check a segmentation against its plan")
+    p.add_argument("segmentation", metavar="SEG.json", help="one segmentation or a list")
+    p.add_argument("--plan", metavar="PLAN.json", required=True, help="as written by `aas-plan plan --json`")
+    p.add_argument("--task", help="task name for per-task duration overrides")
+    p.add_argument("--json", action="store_true", help="print the reports as JSON")
+    p.set_defaults(run=cmd_validate)
+
+    p = sub.add_parser("metrics", help="the paper's metrics of predicted against gold segmentations")
+    p.add_argument("pred", metavar="PRED.json")
+    p.add_argument("gold", metavar="GOLD.json")
+    p.add_argument("--json", action="store_true", help="print the means as JSON")
+    p.set_defaults(run=cmd_metrics)
     return parser
 
 

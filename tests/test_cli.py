@@ -148,3 +148,44 @@ def test_htn_tree_and_hddl_commands(tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "(:htn :parameters () :ordered-subtasks (and" in problem
     assert problem.index("(put_in akita_black_bowl_1") < problem.index("(make_closed wooden_cabinet_1")
     assert (tmp_path / "domain.hddl").read_text() == (ROOT / "domains" / "libero.hddl").read_text()
+
+
+def _segmentation(tmp_path: Path, name: str, bounds: list[tuple[int, int]], demo: str = "demo_0") -> Path:
+    labels = [
+        ("open", ["wooden_cabinet_1_bottom_region"]),
+        ("pick", ["akita_black_bowl_1", "kitchen_table_akita_black_bowl_init_region"]),
+        ("place_in", ["akita_black_bowl_1", "wooden_cabinet_1_bottom_region"]),
+        ("close", ["wooden_cabinet_1_bottom_region"]),
+    ]
+    segs = [
+        {"op": o, "args": a, "start": s, "end": e, "confidence": 1.0}
+        for (o, a), (s, e) in zip(labels, bounds, strict=True)
+    ]
+    path = tmp_path / name
+    path.write_text(json.dumps({"demo": demo, "T": bounds[-1][1] + 1, "segments": segs}))
+    return path
+
+
+def test_validate_and_metrics_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["plan", str(TASK), "--json"]) == 0
+    plan_file = tmp_path / "plan.json"
+    plan_file.write_text(capsys.readouterr().out)
+    good = _segmentation(tmp_path, "good.json", [(0, 79), (80, 159), (160, 239), (240, 299)])
+    assert main(["validate", str(good), "--plan", str(plan_file)]) == 0
+    assert capsys.readouterr().out.startswith("demo_0: accepted")
+    slow = _segmentation(tmp_path, "slow.json", [(0, 79), (80, 159), (160, 299), (300, 359)])
+    assert main(["validate", str(slow), "--plan", str(plan_file)]) == 1
+    assert "lasts 140 frames, 20 too long for [30, 120]" in capsys.readouterr().out
+
+    assert main(["metrics", str(slow), str(good), "--json"]) == 0
+    means = json.loads(capsys.readouterr().out)
+    assert set(means) == {"seq_acc", "edit_sim", "cnt_ord", "iou", "mae_start", "mae_end", "mae_dur", "pairs"}
+    assert (means["seq_acc"], means["cnt_ord"], means["mae_start"]) == (1.0, 1.0, 15.0)
+    assert means["iou"] == pytest.approx((1 + 1 + 80 / 140 + 0) / 4)
+    assert main(["metrics", str(good), str(good)]) == 0
+    assert "IoU_idx       1.0000" in capsys.readouterr().out
+    other = _segmentation(tmp_path, "other.json", [(0, 79), (80, 159), (160, 239), (240, 299)], demo="demo_9")
+    assert main(["metrics", str(other), str(good)]) == 2
+    assert "no prediction for demo(s) ['demo_0']" in capsys.readouterr().err
+    (tmp_path / "junk.json").write_text("{")
+    assert main(["validate", str(tmp_path / "junk.json"), "--plan", str(plan_file)]) == 2
