@@ -7,7 +7,7 @@ from functools import lru_cache
 from importlib.resources import files
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 CATALOG_FILE = "libero_catalog.json"
 
@@ -24,6 +24,31 @@ class RegionRole(_Frozen):
     name: str
 
 
+Comparison = Literal["<", "<=", ">", ">="]
+
+
+class Threshold(_Frozen):
+    """LIBERO's joint test for one state of a class, e.g. ``q < -0.14`` for an open drawer."""
+
+    op: Comparison
+    value: float
+
+    @classmethod
+    def from_pair(cls, pair: object) -> Threshold:
+        """Read ``["<", -0.14]``."""
+        if isinstance(pair, Threshold):
+            return pair
+        if not isinstance(pair, list | tuple) or len(pair) != 2:
+            raise ValueError(f"a threshold is [comparison, value], got {pair!r}")
+        return cls.model_validate({"op": pair[0], "value": pair[1]})
+
+    def test(self, q: float) -> bool:
+        """Whether joint position ``q`` passes."""
+        return {"<": q < self.value, "<=": q <= self.value, ">": q > self.value, ">=": q >= self.value}[
+            self.op
+        ]
+
+
 class Category(_Frozen):
     """An object or fixture category (a LIBERO class, snake_case)."""
 
@@ -31,6 +56,15 @@ class Category(_Frozen):
     openable: bool = False
     switchable: bool = False
     regions: dict[str, RegionRole] = Field(default_factory=dict)
+    #: LIBERO predicate (open, close, turnon, turnoff) → the joint test of this class.
+    thresholds: dict[str, Threshold] = Field(default_factory=dict)
+
+    @field_validator("thresholds", mode="before")
+    @classmethod
+    def _pairs(cls, value: object) -> object:
+        if isinstance(value, dict):
+            return {k: Threshold.from_pair(v) for k, v in value.items()}
+        return value
 
 
 class Workspace(_Frozen):

@@ -1,0 +1,206 @@
+"""LIBERO's demonstration HDF5, read lazily and written atomically (h5py).
+
+Layout (LIBERO's ``create_dataset.py``): group ``data`` with attrs ``problem_info`` (JSON),
+``bddl_file_name``, ``env_args`` (JSON), ``num_demos``, ``total`` …; one group ``data/demo_<i>``
+per demo with datasets ``states [T, 1+nq+nv]`` (``states[t]`` is the state before
+``actions[t]``), ``actions [T, 7]``, optional ``rewards``, ``dones``, ``robot_states``, ``obs/…``,
+and attrs ``model_file`` (the MJCF XML saved after reset), ``init_state``, ``num_samples``.
+Reading a few frames of one demo touches only those rows.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import h5py
+import numpy as np
+
+_DEMO = re.compile(r"^demo_(\d+)$")
+_JSON_ATTRS = ("problem_info", "env_args", "env_info")
+
+
+class DemoFileError(ValueError):
+    """The file is not a LIBERO demonstration file, or lacks what was asked for."""
+
+
+def _attr(value: Any) -> Any:
+    if isinstance(value, bytes):
+        value = value.decode("utf-8")
+    if isinstance(value, np.ndarray) and value.dtype.kind in "SO":
+        value = [v.decode() if isinstance(v, bytes) else v for v in value.tolist()]
+    return value
+
+
+def _attrs(obj: h5py.HLObject) -> dict[str, Any]:
+    out = {}
+    for key, value in obj.attrs.items():
+        value = _attr(value)
+        if key in _JSON_ATTRS and isinstance(value, str):
+            with contextlib.suppress(json.JSONDecodeError):
+                value = json.loads(value)
+        out[key] = value
+    return out
+
+
+class Demo:
+    """One demonstration inside an open `DemoFile`; datasets stay on disk until sliced."""
+
+    def __init__(self, group: h5py.Group, file: str) -> None:
+        self._group = group
+        self.file = file
+        self.demo_id = group.name.rsplit("/", 1)[-1]
+        if "states" not in group:
+            raise DemoFileError(f"{file}: {self.demo_id} has no 'states' dataset")
+        self.states: h5py.Dataset = group["states"]
+
+    @property
+    def T(self) -> int:
+        """Number of frames (rows of ``states``)."""
+        return int(self.states.shape[0])
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The demo group's attributes (``model_file``, ``init_state``, ``num_samples`` …)."""
+        return _attrs(self._group)
+
+    @property
+    def model_xml(self) -> str:
+        """The MJCF XML saved after this demo's reset (``model_file``)."""
+        xml = _attr(self._group.attrs.get("model_file"))
+        if not isinstance(xml, str) or not xml.strip():
+            raise DemoFileError(f"{self.file}: {self.demo_id} has no 'model_file' attribute")
+        return xml
+
+    def states_at(self, frames: Sequence[int]) -> np.ndarray:
+        """The flattened states at ``frames`` (any order, repeats allowed), reading only those rows."""
+        index = np.asarray(frames, dtype=int)
+        if index.size and (index.min() < 0 or index.max() >= self.T):
+            raise IndexError(f"{self.demo_id}: frames must lie in 0…{self.T - 1}, got {frames}")
+        unique, inverse = np.unique(index, return_inverse=True)
+        return (
+            np.asarray(self.states[unique.tolist()])[inverse]
+            if unique.size
+            else np.empty((0, self.states.shape[1]))
+        )
+
+    def dataset(self, name: str) -> h5py.Dataset:
+        """Any dataset of the demo by path (``actions``, ``obs/agentview_rgb`` …)."""
+        if name not in self._group:
+            raise DemoFileError(f"{self.file}: {self.demo_id} has no dataset {name!r}")
+        return self._group[name]
+
+    def __repr__(self) -> str:
+        return f"Demo({self.file!r}, {self.demo_id!r}, T={self.T})"
+
+
+class DemoFile:
+    """An open LIBERO demonstration file. Use as a context manager."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = os.fspath(path)
+        try:
+            self._h5 = h5py.File(self.path, "r")
+        except (OSError, ValueError) as err:
+            raise DemoFileError(f"{self.path}: not a readable HDF5 file ({err})") from None
+        if "data" not in self._h5:
+            self._h5.close()
+            raise DemoFileError(f"{self.path}: no 'data' group; not a LIBERO demonstration file")
+        self._data = self._h5["data"]
+
+    def __enter__(self) -> DemoFile:
+        return self
+
+    def __exit__(self, *exc: type[BaseException] | BaseException | TracebackType | None) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the underlying HDF5 file."""
+        self._h5.close()
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """The ``data`` group's attributes, JSON ones decoded (``problem_info``, ``env_args``)."""
+        return {**_attrs(self._h5), **_attrs(self._data)}
+
+    @property
+    def demo_ids(self) -> list[str]:
+        """``demo_0``, ``demo_1`` … in numeric order."""
+        found = [k for k in self._data if _DEMO.match(k)]
+        return sorted(found, key=lambda k: int(_DEMO.match(k).group(1)))  # type: ignore[union-attr]
+
+    def __getitem__(self, demo_id: str) -> Demo:
+        if demo_id not in self._data:
+            raise DemoFileError(f"{self.path}: no demo {demo_id!r}; it has {self.demo_ids}")
+        return Demo(self._data[demo_id], self.path)
+
+    def __iter__(self) -> Iterator[Demo]:
+        return (self[d] for d in self.demo_ids)
+
+    def __len__(self) -> int:
+        return len(self.demo_ids)
+
+
+@dataclass
+class DemoRecord:
+    """One demonstration to write: states, actions, the reset XML, and anything else LIBERO keeps."""
+
+    states: np.ndarray
+    actions: np.ndarray
+    model_file: str
+    rewards: np.ndarray | None = None
+    dones: np.ndarray | None = None
+    obs: Mapping[str, np.ndarray] = field(default_factory=dict)
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+
+def write_demo_file(
+    path: str | os.PathLike[str],
+    demos: Iterable[DemoRecord],
+    attrs: Mapping[str, Any] | None = None,
+) -> Path:
+    """Write demos in LIBERO's layout (``data/demo_<i>``) to a temp file, then rename it over ``path``.
+    Dict values in ``attrs`` (``problem_info``, ``env_args``) are stored as JSON, as LIBERO does."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as h5:
+            data = h5.create_group("data")
+            total = 0
+            count = 0
+            for i, demo in enumerate(demos):
+                group = data.create_group(f"demo_{i}")
+                states = np.asarray(demo.states, dtype=np.float64)
+                group.create_dataset("states", data=states)
+                group.create_dataset("actions", data=np.asarray(demo.actions, dtype=np.float64))
+                for name, values in (("rewards", demo.rewards), ("dones", demo.dones)):
+                    if values is not None:
+                        group.create_dataset(name, data=np.asarray(values))
+                for name, values in demo.obs.items():
+                    group.create_dataset(f"obs/{name}", data=np.asarray(values))
+                group.attrs["model_file"] = demo.model_file
+                group.attrs["num_samples"] = len(states)
+                group.attrs["init_state"] = states[0]
+                for key, value in demo.attrs.items():
+                    group.attrs[key] = json.dumps(value) if isinstance(value, dict | list) else value
+                total += len(states)
+                count += 1
+            data.attrs["num_demos"] = count
+            data.attrs["total"] = total
+            for key, value in (attrs or {}).items():
+                data.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target

@@ -1,0 +1,339 @@
+"""LIBERO's predicates evaluated natively on plain mujoco, on replayed states.
+
+`Replay` binds a scene's names to a compiled model (LIBERO's naming: body ``<n>_main``, region
+sites named by their full key, articulation joints under the entity) and evaluates atoms with
+LIBERO's exact formulas (see the shared LIBERO_SEMANTICS notes, §2): point-in-box tests on body
+origins, contacts between entities' group-0 geoms, joint thresholds per class. Setting a state
+runs only ``mj_kinematics`` and ``mj_collision``: no robosuite, no LIBERO import.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from aas_plan.bddl.model import Scene
+from aas_plan.schema.catalog import Catalog, Threshold, load_catalog
+from aas_plan.sim.assets import SimError, compile_model
+
+if TYPE_CHECKING:
+    from aas_plan.sim.demos import Demo
+
+GroundAtom = tuple[str, ...]
+
+#: Gripper geoms that make up each finger (robosuite's Panda gripper).
+LEFT_FINGER = ("gripper0_finger1_collision", "gripper0_finger1_pad_collision")
+RIGHT_FINGER = ("gripper0_finger2_collision", "gripper0_finger2_pad_collision")
+#: LIBERO's constants (LIBERO_SEMANTICS §2.3–2.5).
+IN_Z_SLACK = 0.01
+ON_XY_RADIUS = 0.03
+ON_Z_BELOW = 0.005
+ON_Z_ABOVE = 0.10
+UP_HEIGHT = 1.0
+PREDICATES = ("in", "on", "up", "open", "close", "turnon", "turnoff", "grasped", "handempty")
+
+
+@dataclass(frozen=True)
+class _Entity:
+    name: str
+    body: int
+    geoms: frozenset[int]
+    joints: tuple[int, ...]
+    thresholds: dict[str, Threshold]
+    movable: bool
+
+
+@dataclass(frozen=True)
+class _Region:
+    key: str
+    site: int
+    parent: int | None  # entity index; None for a workspace zone (LIBERO's TargetZone)
+    joints: tuple[int, ...]
+    thresholds: dict[str, Threshold]
+
+
+@dataclass(frozen=True)
+class TruthTable:
+    """Truth values of ground atoms over frames: ``values[i, j]`` is atom j at ``frames[i]``."""
+
+    atoms: tuple[GroundAtom, ...]
+    frames: tuple[int, ...]
+    values: np.ndarray
+
+    def column(self, atom: Sequence[str]) -> np.ndarray:
+        """One atom's values over the frames."""
+        return self.values[:, self.atoms.index(tuple(atom))]
+
+    def true_at(self, row: int) -> set[GroundAtom]:
+        """The atoms true in row ``row``."""
+        return {a for a, v in zip(self.atoms, self.values[row], strict=True) if v}
+
+    def to_dict(self) -> dict[str, object]:
+        """``{"frames": [...], "atoms": {"(in a b)": [true, …]}}``."""
+        return {
+            "frames": list(self.frames),
+            "atoms": {f"({' '.join(a)})": self.values[:, j].tolist() for j, a in enumerate(self.atoms)},
+        }
+
+
+def _descendants(model: mujoco.MjModel, root: int) -> set[int]:
+    parents = model.body_parentid
+    inside = {root}
+    for body in range(root + 1, model.nbody):  # MuJoCo numbers children after their parents
+        if parents[body] in inside:
+            inside.add(body)
+    return inside
+
+
+class Replay:
+    """A scene bound to a compiled model; set a flattened state, then ask about atoms."""
+
+    def __init__(self, model: mujoco.MjModel, scene: Scene, catalog: Catalog | None = None) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.scene = scene
+        self.demo: Demo | None = None
+        catalog = catalog or load_catalog()
+        self._entities: dict[str, int] = {}
+        self._ents: list[_Entity] = []
+        geom_owner = np.full(model.ngeom, -1, dtype=int)
+        for name, category in (*scene.objects.items(), *scene.fixtures.items()):
+            if category in catalog.workspaces:
+                continue  # LIBERO does not instantiate the table or floor
+            body = self._id(mujoco.mjtObj.mjOBJ_BODY, f"{name}_main", "body")
+            bodies = _descendants(model, body)
+            geoms = frozenset(
+                g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies and model.geom_group[g] == 0
+            )
+            joints = tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] in bodies)
+            cat = catalog.objects.get(category) or catalog.fixtures.get(category)
+            index = len(self._ents)
+            self._ents.append(
+                _Entity(name, body, geoms, joints, dict(cat.thresholds) if cat else {}, name in scene.objects)
+            )
+            self._entities[name] = index
+            geom_owner[list(geoms)] = index
+        self._geom_owner = geom_owner
+        self._left = np.array([self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in LEFT_FINGER])
+        self._right = np.array([self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in RIGHT_FINGER])
+        self._regions: dict[str, _Region] = {}
+        declared = set(scene.objects) | set(scene.fixtures)
+        for key, region in scene.regions.items():
+            if region.target not in declared:
+                continue  # LIBERO drops a region whose target is not declared
+            site = self._id(mujoco.mjtObj.mjOBJ_SITE, key, "site")
+            parent = self._entities.get(region.target)
+            joints = tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] == model.site_bodyid[site])
+            thresholds = self._ents[parent].thresholds if parent is not None else {}
+            self._regions[key] = _Region(key, site, parent, joints, thresholds)
+        self._pairs: set[tuple[int, int]] = set()
+        self._touch_left: set[int] = set()
+        self._touch_right: set[int] = set()
+
+    # -- construction --------------------------------------------------------------------------
+
+    @classmethod
+    def from_xml(cls, xml: str, scene: Scene, assets_root: str | None = None) -> Replay:
+        """Compile (or reuse) the model of a saved XML and bind the scene to it."""
+        return cls(compile_model(xml, assets_root), scene)
+
+    @classmethod
+    def from_demo(cls, demo: Demo, scene: Scene, assets_root: str | None = None) -> Replay:
+        """A replay of one demo: its own model, its states available to `atoms` by frame."""
+        replay = cls.from_xml(demo.model_xml, scene, assets_root)
+        replay.demo = demo
+        return replay
+
+    def _id(self, kind: mujoco.mjtObj, name: str, what: str) -> int:
+        index = mujoco.mj_name2id(self.model, kind, name)
+        if index < 0:
+            count = {"body": self.model.nbody, "site": self.model.nsite, "geom": self.model.ngeom}[what]
+            names = [mujoco.mj_id2name(self.model, kind, i) or "" for i in range(count)]
+            close = difflib.get_close_matches(name, names, n=5, cutoff=0.5)
+            raise SimError(f"the model has no {what} {name!r}; closest: {close or names[:10]}")
+        return int(index)
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def set_state(self, flat: Sequence[float] | np.ndarray) -> None:
+        """Load LIBERO's flattened state ``[time, qpos, qvel]`` and compute poses and contacts."""
+        state = np.asarray(flat, dtype=float)
+        nq, nv = self.model.nq, self.model.nv
+        if state.shape != (1 + nq + nv,):
+            raise SimError(
+                f"a state of this model has {1 + nq + nv} values (1 + nq {nq} + nv {nv}), got {state.shape}"
+            )
+        self.data.time = state[0]
+        self.data.qpos[:] = state[1 : 1 + nq]
+        self.data.qvel[:] = state[1 + nq :]
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_collision(self.model, self.data)
+        ncon = self.data.ncon
+        g1 = self.data.contact.geom1[:ncon]
+        g2 = self.data.contact.geom2[:ncon]
+        o1, o2 = self._geom_owner[g1], self._geom_owner[g2]
+        both = (o1 >= 0) & (o2 >= 0)
+        self._pairs = {(int(min(a, b)), int(max(a, b))) for a, b in zip(o1[both], o2[both], strict=True)}
+        self._touch_left = self._touching(g1, g2, o1, o2, self._left)
+        self._touch_right = self._touching(g1, g2, o1, o2, self._right)
+
+    @staticmethod
+    def _touching(
+        g1: np.ndarray, g2: np.ndarray, o1: np.ndarray, o2: np.ndarray, finger: np.ndarray
+    ) -> set[int]:
+        hit1, hit2 = np.isin(g1, finger), np.isin(g2, finger)
+        return {int(x) for x in o2[hit1 & (o2 >= 0)]} | {int(x) for x in o1[hit2 & (o1 >= 0)]}
+
+    # -- predicates ----------------------------------------------------------------------------
+
+    def _contact(self, a: int, b: int) -> bool:
+        return (min(a, b), max(a, b)) in self._pairs
+
+    def _pos(self, entity: int) -> np.ndarray:
+        position: np.ndarray = self.data.xpos[self._ents[entity].body]
+        return position
+
+    def _entity(self, name: str) -> int:
+        if name not in self._entities:
+            raise SimError(
+                f"{name!r} is not an object or fixture of this scene; it has {sorted(self._entities)}"
+            )
+        return self._entities[name]
+
+    def _in(self, x: int, region: _Region) -> bool:
+        p = self._pos(x)
+        c = self.data.site_xpos[region.site]
+        rot = self.data.site_xmat[region.site].reshape(3, 3)
+        extent = np.abs(rot @ self.model.site_size[region.site])
+        low, high = c - extent, c + extent
+        low[2] -= IN_Z_SLACK
+        return bool(np.all(low < p) and np.all(p < high))
+
+    def _on_region(self, x: int, region: _Region) -> bool:
+        p = self._pos(x)
+        c = self.data.site_xpos[region.site]
+        rot = self.data.site_xmat[region.site].reshape(3, 3)
+        s = self.model.site_size[region.site]
+        d = rot @ (p - c)  # LIBERO multiplies by site_xmat itself (not its transpose)
+        under = s[2] - ON_Z_BELOW < d[2] < s[2] + ON_Z_ABOVE and abs(d[0]) < s[0] and abs(d[1]) < s[1]
+        return bool(under and (region.parent is None or self._contact(region.parent, x)))
+
+    def _on_entity(self, x: int, y: int) -> bool:
+        px, py = self._pos(x), self._pos(y)
+        return bool(py[2] <= px[2] and self._contact(y, x) and np.linalg.norm(px[:2] - py[:2]) < ON_XY_RADIUS)
+
+    def _joint_test(
+        self, joints: Iterable[int], thresholds: dict[str, Threshold], test: str, every: bool
+    ) -> bool:
+        threshold = thresholds.get(test)
+        if threshold is None:
+            raise SimError(f"LIBERO defines no {test!r} test here")
+        values = [threshold.test(float(self.data.qpos[self.model.jnt_qposadr[j]])) for j in joints]
+        return all(values) if every else any(values)
+
+    def _unit(self, name: str) -> tuple[tuple[int, ...], dict[str, Threshold]]:
+        if name in self._regions:
+            region = self._regions[name]
+            return region.joints, region.thresholds
+        entity = self._ents[self._entity(name)]
+        if entity.movable:
+            raise SimError(f"{name!r} is a movable object: LIBERO's open/close/turnon/turnoff do not apply")
+        return entity.joints, entity.thresholds
+
+    def holds(self, predicate: str, *args: str) -> bool:
+        """Whether an atom holds in the current state, e.g. ``holds("in", "bowl_1", "drawer")``."""
+        pred = predicate.lower()
+        arity = {"handempty": 0, "in": 2, "on": 2}.get(pred, 1)
+        if pred not in PREDICATES:
+            raise SimError(f"unknown predicate {predicate!r}; known: {', '.join(PREDICATES)}")
+        if len(args) != arity:
+            raise SimError(f"{pred} takes {arity} argument(s), got {len(args)}")
+        if pred == "handempty":
+            return not (
+                self._touch_left & self._touch_right & {i for i, e in enumerate(self._ents) if e.movable}
+            )
+        if pred in ("in", "on"):
+            x = self._entity(args[0])
+            target = args[1]
+            if target in self._regions:
+                region = self._regions[target]
+                return self._in(x, region) if pred == "in" else self._on_region(x, region)
+            if pred == "in":
+                raise SimError(f"In needs a region as its second argument, got {target!r}")
+            return self._on_entity(x, self._entity(target))
+        if pred == "up":
+            return bool(self._pos(self._entity(args[0]))[2] >= UP_HEIGHT)
+        if pred == "grasped":
+            x = self._entity(args[0])
+            return x in self._touch_left and x in self._touch_right
+        joints, thresholds = self._unit(args[0])
+        every = pred in ("close", "turnoff")
+        if not joints:  # LIBERO's vacuous cases: Open/TurnOn false, Close/TurnOff true
+            return every
+        return self._joint_test(joints, thresholds, pred, every)
+
+    def margin(self, predicate: str, *args: str) -> float | None:
+        """For In and On over a region: how far (m) the body origin is inside the test's box
+        (negative: outside). None for atoms decided by contacts or joints."""
+        pred = predicate.lower()
+        if pred not in ("in", "on") or len(args) != 2 or args[1] not in self._regions:
+            return None
+        region = self._regions[args[1]]
+        p = self._pos(self._entity(args[0]))
+        c = self.data.site_xpos[region.site]
+        rot = self.data.site_xmat[region.site].reshape(3, 3)
+        s = self.model.site_size[region.site]
+        if pred == "in":
+            extent = np.abs(rot @ s)
+            low, high = c - extent, c + extent
+            low[2] -= IN_Z_SLACK
+            return float(np.min(np.minimum(p - low, high - p)))
+        d = rot @ (p - c)
+        return float(
+            min(s[0] - abs(d[0]), s[1] - abs(d[1]), d[2] - (s[2] - ON_Z_BELOW), s[2] + ON_Z_ABOVE - d[2])
+        )
+
+    # -- tables --------------------------------------------------------------------------------
+
+    def ground_atoms(self) -> list[GroundAtom]:
+        """Every atom of the scene that LIBERO (or the schema) can evaluate."""
+        names = [e.name for e in self._ents]
+        movable = [e.name for e in self._ents if e.movable]
+        atoms: list[GroundAtom] = [("handempty",)]
+        atoms += [("grasped", m) for m in movable] + [("up", m) for m in movable]
+        for x in names:
+            atoms += [("in", x, r) for r in self._regions]
+            atoms += [("on", x, r) for r in self._regions if self._regions[r].parent != self._entities[x]]
+            atoms += [("on", x, y) for y in names if y != x]
+        units = [(r.key, r.thresholds, r.joints) for r in self._regions.values()]
+        units += [(e.name, e.thresholds, e.joints) for e in self._ents if not e.movable]
+        for name, thresholds, joints in units:
+            if joints:
+                atoms += [(p, name) for p in ("open", "close", "turnon", "turnoff") if p in thresholds]
+        return atoms
+
+    def atoms(
+        self,
+        frames: Sequence[int] | None = None,
+        *,
+        states: np.ndarray | None = None,
+        atoms: Sequence[GroundAtom] | None = None,
+    ) -> TruthTable:
+        """The truth table of ``atoms`` (default: every ground atom) over the demo's ``frames``,
+        or over explicit ``states`` (rows of flattened states)."""
+        if states is None:
+            if self.demo is None or frames is None:
+                raise SimError("give frames of the demo this replay came from, or explicit states")
+            states = self.demo.states_at(frames)
+        rows = np.atleast_2d(np.asarray(states, dtype=float))
+        chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
+        values = np.zeros((len(rows), len(chosen)), dtype=bool)
+        for i, state in enumerate(rows):
+            self.set_state(state)
+            values[i] = [self.holds(*a) for a in chosen]
+        return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)
