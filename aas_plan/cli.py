@@ -20,6 +20,9 @@ from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
 from aas_plan.schema import LIBERO_SCHEMA
 from aas_plan.segments import SegmentationError, compare, load_segmentations, mean_metrics, validate
 from aas_plan.segments.metrics import pair_by_demo
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim import DemoFile, DemoFileError, Replay, SimError
+from aas_plan.sim.verify import verify
 
 EXIT_OK = 0
 EXIT_REJECTED = 1
@@ -244,6 +247,56 @@ def cmd_metrics(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _demo_scene(path: str, bddl: str | None, demo_file: DemoFile) -> Scene | None:
+    """The scene of a demo file: ``--bddl`` if given, else the file's ``bddl_file_name``."""
+    source = bddl or demo_file.attrs.get("bddl_file_name")
+    if not source:
+        _print_err(f"{path}: error: the file names no BDDL task (bddl_file_name); pass --bddl FILE")
+        return None
+    return _scene_or_exit(str(source))
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    """``aas-plan verify DEMO.hdf5 --segments SEG.json``: pre/postconditions on replayed states."""
+    try:
+        segmentation = Segmentation.load(args.segments)
+        with DemoFile(args.demo_file) as demos:
+            scene = _demo_scene(args.demo_file, args.bddl, demos)
+            if scene is None:
+                return EXIT_BAD_INPUT
+            report = verify(demos[args.demo or segmentation.demo], segmentation, scene)
+    except (SegmentationError, DemoFileError, SimError) as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    print(report.to_json() if args.json else report.table())
+    return EXIT_OK if report.passed else EXIT_REJECTED
+
+
+def cmd_atoms(args: argparse.Namespace) -> int:
+    """``aas-plan atoms DEMO.hdf5 --frames 0,50,100``: the truth table of the scene's atoms."""
+    try:
+        frames = [int(x) for x in args.frames.split(",")] if args.frames else None
+        with DemoFile(args.demo_file) as demos:
+            scene = _demo_scene(args.demo_file, args.bddl, demos)
+            if scene is None:
+                return EXIT_BAD_INPUT
+            demo = demos[args.demo or demos.demo_ids[0]]
+            frames = frames if frames is not None else [0, demo.T - 1]
+            table = Replay.from_demo(demo, scene).atoms(frames)
+    except (ValueError, DemoFileError, SimError, IndexError) as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    if args.json:
+        print(json.dumps(table.to_dict(), indent=2))
+        return EXIT_OK
+    width = max(len(" ".join(a)) for a in table.atoms) + 2
+    print("atom".ljust(width) + " ".join(f"{f:>6}" for f in table.frames))
+    for j, atom in enumerate(table.atoms):
+        marks = " ".join(f"{'T' if v else '.':>6}" for v in table.values[:, j])
+        print(f"({' '.join(atom)})".ljust(width) + marks)
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
@@ -294,6 +347,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("gold", metavar="GOLD.json")
     p.add_argument("--json", action="store_true", help="print the means as JSON")
     p.set_defaults(run=cmd_metrics)
+
+    p = sub.add_parser("verify", help="check each segment's pre/postconditions on replayed states")
+    p.add_argument("demo_file", metavar="DEMO.hdf5")
+    p.add_argument("--segments", metavar="SEG.json", required=True)
+    p.add_argument("--demo", help="demo group (default: the segmentation's demo id)")
+    p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(run=cmd_verify)
+
+    p = sub.add_parser("atoms", help="print the truth table of a demo's atoms at some frames")
+    p.add_argument("demo_file", metavar="DEMO.hdf5")
+    p.add_argument("--frames", help="comma-separated frame indices (default: first and last)")
+    p.add_argument("--demo", help="demo group (default: the first)")
+    p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.set_defaults(run=cmd_atoms)
     return parser
 
 

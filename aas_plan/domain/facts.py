@@ -7,10 +7,13 @@ unit not listed ``Open`` in ``:init`` starts closed, a switchable one not ``Turn
 from __future__ import annotations
 
 import re
+from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from aas_plan.bddl.model import Atom, Scene
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
+from aas_plan.schema.model import Lit
 
 Fact = tuple[str, ...]
 
@@ -24,6 +27,37 @@ LIBERO_TO_SCHEMA = {
     "turnoff": "turned_off",
     "up": "grasped",
 }
+
+
+Binding = dict[str, str]
+
+
+class FactIndex:
+    """A state's facts by predicate, for matching literals with variables against it."""
+
+    def __init__(self, state: frozenset[Fact]) -> None:
+        self.state = state
+        self.by_pred: dict[str, list[Fact]] = defaultdict(list)
+        for fact in state:
+            self.by_pred[fact[0]].append(fact)
+
+    def matches(self, lits: tuple[Lit, ...], binding: Binding) -> Iterator[Binding]:
+        """Every extension of ``binding`` under which all literals hold in the state."""
+        if not lits:
+            yield binding
+            return
+        lit, rest = lits[0], lits[1:]
+        if not lit.positive:
+            fact = (lit.predicate, *(binding.get(a, a) for a in lit.args))
+            if fact not in self.state:
+                yield from self.matches(rest, binding)
+            return
+        for fact in sorted(self.by_pred.get(lit.predicate, ())):
+            new = dict(binding)
+            if all(
+                new.setdefault(var, value) == value for var, value in zip(lit.args, fact[1:], strict=True)
+            ):
+                yield from self.matches(rest, new)
 
 
 @dataclass(frozen=True)

@@ -10,11 +10,10 @@ the shortest plan.
 
 from __future__ import annotations
 
-from collections import defaultdict
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from aas_plan.domain.facts import Fact, Problem
+from aas_plan.domain.facts import Fact, FactIndex, Problem
 from aas_plan.htn.model import HTNDomain, TaskNode
 from aas_plan.schema.model import Lit, Operator
 
@@ -22,36 +21,6 @@ from aas_plan.schema.model import Lit, Operator
 MAX_DEPTH = 32
 #: How many decompositions of one goal task are tried at one point before the next order.
 ALTERNATIVES = 4
-
-Binding = dict[str, str]
-
-
-class _Index:
-    """A state's facts by predicate, for matching method preconditions."""
-
-    def __init__(self, state: frozenset[Fact]) -> None:
-        self.state = state
-        self.by_pred: dict[str, list[Fact]] = defaultdict(list)
-        for fact in state:
-            self.by_pred[fact[0]].append(fact)
-
-    def matches(self, lits: tuple[Lit, ...], binding: Binding) -> Iterator[Binding]:
-        """Every extension of ``binding`` under which all literals hold in the state."""
-        if not lits:
-            yield binding
-            return
-        lit, rest = lits[0], lits[1:]
-        if not lit.positive:
-            fact = (lit.predicate, *(binding.get(a, a) for a in lit.args))
-            if fact not in self.state:
-                yield from self.matches(rest, binding)
-            return
-        for fact in sorted(self.by_pred.get(lit.predicate, ())):
-            new = dict(binding)
-            if all(
-                new.setdefault(var, value) == value for var, value in zip(lit.args, fact[1:], strict=True)
-            ):
-                yield from self.matches(rest, new)
 
 
 def _apply(op: Operator, args: tuple[str, ...], state: frozenset[Fact]) -> frozenset[Fact] | None:
@@ -90,7 +59,7 @@ class _Search:
             for tail, final in self.run(rest, after, step + 1, depth):
                 yield (node, *tail), final
             return
-        index = _Index(state)
+        index = FactIndex(state)
         for method in self.domain.methods_for(name):
             start = dict(zip(method.task.args, args, strict=True))
             for binding in index.matches(method.pre, start):

@@ -198,6 +198,10 @@ class Replay:
         position: np.ndarray = self.data.xpos[self._ents[entity].body]
         return position
 
+    def knows(self, name: str) -> bool:
+        """Whether ``name`` is an entity or region this replay can evaluate (not the table)."""
+        return name in self._entities or name in self._regions
+
     def _entity(self, name: str) -> int:
         if name not in self._entities:
             raise SimError(

@@ -1,0 +1,234 @@
+"""Verify a segmentation on replayed states: each segment's preconditions at its start frame,
+its effects at its end frame, and the task's goal at the last frame.
+
+Schema facts are read off the simulator: ``on``/``in``/``grasped``/``hand_empty``/``opened``/
+``closed``/``turned_on``/``turned_off`` are LIBERO's predicates (plus Grasped and HandEmpty);
+``at(o, l)`` is ``on(o, l)`` or ``in(o, l)``; ``clear(x)`` is "no object on x"; ``accessible(l)``
+is "the door in front of l is open" (true without a door). Static facts (``support``,
+``container``, ``door_of`` …) come from the scene and are not re-checked.
+
+LIBERO leaves a drawer or knob that its ``:init`` does not mention at q = 0, which is neither
+Open nor Close (Close needs q > 0) and neither TurnOn nor TurnOff. So as a *precondition*,
+``closed(u)`` is read as "not Open" and ``turned_off(u)`` as "not TurnOn" (what the planner's
+closed world means); as an *effect* they are LIBERO's Close and TurnOff, which goals use.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Fact, FactIndex, Problem, scene_problem
+from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.model import Lit, Operator, Schema
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim.demos import Demo
+from aas_plan.sim.replay import Replay
+
+#: Schema predicates that are LIBERO predicates, by their LIBERO names.
+_DIRECT = {
+    "on": "on",
+    "in": "in",
+    "grasped": "grasped",
+    "hand_empty": "handempty",
+    "opened": "open",
+    "closed": "close",
+    "turned_on": "turnon",
+    "turned_off": "turnoff",
+}
+OBSERVABLE = (*_DIRECT, "at", "clear", "accessible")
+#: As preconditions, these are read as "not the opposite" (see the module docstring).
+_NOT_THE_OTHER = {"closed": "open", "turned_off": "turnon"}
+
+
+@dataclass(frozen=True)
+class AtomCheck:
+    """One literal checked on a frame: what the schema expects and what the state shows."""
+
+    atom: str
+    expected: bool
+    actual: bool
+
+    @property
+    def passed(self) -> bool:
+        """The state shows what the schema expects."""
+        return self.expected == self.actual
+
+
+@dataclass(frozen=True)
+class SegmentCheck:
+    """A segment's preconditions at ``start`` and effects at ``end``."""
+
+    index: int
+    step: str
+    start: int
+    end: int
+    pre: tuple[AtomCheck, ...]
+    post: tuple[AtomCheck, ...]
+
+    @property
+    def passed(self) -> bool:
+        """Every precondition and effect holds where it should."""
+        return all(c.passed for c in (*self.pre, *self.post))
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """Per-segment checks and the goal at the last frame."""
+
+    demo: str
+    segments: tuple[SegmentCheck, ...]
+    goal: tuple[AtomCheck, ...]
+
+    @property
+    def passed(self) -> bool:
+        """Every segment passed and the goal holds at the last frame."""
+        return all(s.passed for s in self.segments) and all(g.passed for g in self.goal)
+
+    def to_json(self) -> str:
+        """The report as JSON (each check with its atom, expected and actual value)."""
+        return json.dumps(
+            {
+                "demo": self.demo,
+                "passed": self.passed,
+                "segments": [{**asdict(s), "passed": s.passed} for s in self.segments],
+                "goal": [asdict(g) for g in self.goal],
+            },
+            indent=2,
+        )
+
+    def table(self) -> str:
+        """A readable table: one block per segment, failing atoms marked."""
+        lines = [f"{self.demo}: {'PASS' if self.passed else 'FAIL'}"]
+        for s in self.segments:
+            lines.append(f"  [{s.index}] {s.step} frames {s.start}-{s.end}: {'pass' if s.passed else 'FAIL'}")
+            for when, checks, frame in (("pre ", s.pre, s.start), ("post", s.post, s.end)):
+                for c in checks:
+                    mark = "  " if c.passed else "✗ "
+                    lines.append(
+                        f"      {mark}{when} @{frame:<5} {c.atom:<60} expected {c.expected}, got {c.actual}"
+                    )
+        goal_ok = all(g.passed for g in self.goal)
+        lines.append(f"  goal at the last frame: {'holds' if goal_ok else 'FAILS'}")
+        lines += [f"      {'  ' if g.passed else '✗ '}{g.atom}" for g in self.goal]
+        return "\n".join(lines)
+
+
+class _Facts:
+    """Schema facts evaluated on the replay's current state."""
+
+    def __init__(self, replay: Replay, problem: Problem) -> None:
+        self.replay = replay
+        self.problem = problem
+        self.doors = {f[2]: f[1] for f in problem.init if f[0] == "door_of"}
+        self.movable = [n for n, t in problem.objects.items() if t == "movable"]
+
+    def holds(self, fact: Fact, precondition: bool = False) -> bool:
+        pred, args = fact[0], fact[1:]
+        rp = self.replay
+        if precondition and pred in _NOT_THE_OTHER:
+            return not rp.holds(_NOT_THE_OTHER[pred], *args)
+        if pred in _DIRECT:
+            return rp.holds(_DIRECT[pred], *args)
+        if pred == "at":
+            obj, place = args
+            inside = place in self.replay.scene.regions and rp.holds("in", obj, place)
+            return inside or rp.holds("on", obj, place)
+        if pred == "clear":
+            return not any(rp.holds("on", m, args[0]) for m in self.movable if m != args[0])
+        if pred == "accessible":
+            door = self.doors.get(args[0])
+            return True if door is None else rp.holds("open", door)
+        raise KeyError(pred)
+
+
+def _bind(op: Operator, args: Sequence[str], problem: Problem) -> dict[str, str]:
+    """Visible arguments plus implied ones, found from the scene's static facts."""
+    visible = [p.name for p in op.params if not p.implied]
+    binding = dict(zip(visible, args, strict=True))
+    statics = tuple(x for x in op.pre if x.predicate in {"door_of"})
+    for found in FactIndex(problem.init).matches(statics, binding):
+        return found
+    return binding
+
+
+def _ground(lit: Lit, binding: dict[str, str]) -> Fact:
+    return (lit.predicate, *(binding[a] for a in lit.args))
+
+
+def _show(fact: Fact) -> str:
+    return f"{fact[0]}({', '.join(fact[1:])})"
+
+
+def verify(
+    demo: Demo,
+    segmentation: Segmentation,
+    scene: Scene,
+    replay: Replay | None = None,
+    schema: Schema = LIBERO_SCHEMA,
+) -> VerificationReport:
+    """Check every segment's preconditions at its start frame and its effects at its end frame,
+    and the goal at the last frame, on the demo's replayed states."""
+    replay = replay or Replay.from_demo(demo, scene)
+    problem = scene_problem(scene)
+    facts = _Facts(replay, problem)
+    static = {p.name for p in schema.predicates if p.static}
+    checks = []
+    for i, seg in enumerate(segmentation.segments):
+        op = schema.operator(seg.op)
+        binding = _bind(op, seg.args, problem)
+        pre_lits = [x for x in op.pre if x.predicate not in static]
+        post = [(x, True) for x in op.add] + [(x, False) for x in op.delete if x.predicate not in static]
+        replay.set_state(demo.states_at([seg.start])[0])
+        pre = tuple(
+            AtomCheck(
+                _show(_ground(x, binding)), x.positive, facts.holds(_ground(x, binding), precondition=True)
+            )
+            for x in pre_lits
+        )
+        replay.set_state(demo.states_at([seg.end])[0])
+        effects = tuple(
+            AtomCheck(_show(_ground(x, binding)), value, facts.holds(_ground(x, binding)))
+            for x, value in post
+        )
+        checks.append(SegmentCheck(i, f"{seg.op}({', '.join(seg.args)})", seg.start, seg.end, pre, effects))
+    replay.set_state(demo.states_at([demo.T - 1])[0])
+    goal = tuple(AtomCheck(str(a), True, replay.holds(a.predicate, *a.args)) for a in scene.goal_atoms())
+    return VerificationReport(demo.demo_id, tuple(checks), goal)
+
+
+def abstract_trace(
+    demo: Demo, scene: Scene, frames: Sequence[int], replay: Replay | None = None
+) -> list[frozenset[Fact]]:
+    """The observable symbolic state (schema facts) at each of ``frames``, in the planner's
+    closed-world reading (``closed`` = not Open, ``turned_off`` = not TurnOn), so that it can be
+    compared step by step with the plan's own states."""
+    replay = replay or Replay.from_demo(demo, scene)
+    problem = scene_problem(scene)
+    facts = _Facts(replay, problem)
+    candidates = sorted(f for f in _observable_facts(problem) if all(replay.knows(a) for a in f[1:]))
+    out = []
+    for state in demo.states_at(frames):
+        replay.set_state(state)
+        out.append(frozenset(f for f in candidates if facts.holds(f, precondition=True)))
+    return out
+
+
+def _observable_facts(problem: Problem) -> set[Fact]:
+    """Every ground observable fact of the scene: the goal, the initial state and the
+    facts the operators can add or delete over the scene's objects."""
+    movable = [n for n, t in problem.objects.items() if t == "movable"]
+    places = [n for n, t in problem.objects.items() if t in ("movable", "region")]
+    facts: set[Fact] = {("hand_empty",)}
+    facts |= {("grasped", m) for m in movable}
+    facts |= {(p, m, place) for m in movable for place in places if place != m for p in ("on", "at")}
+    facts |= {("in", m, place) for m in movable for place in places if problem.objects[place] == "region"}
+    facts |= {("clear", m) for m in movable}
+    units = [f[1] for f in problem.init if f[0] == "openable"]
+    facts |= {(p, u) for u in units for p in ("opened", "closed")}
+    switches = [f[1] for f in problem.init if f[0] == "switchable"]
+    facts |= {(p, u) for u in switches for p in ("turned_on", "turned_off")}
+    facts |= {f for f in (*problem.init, *problem.goal) if f[0] in OBSERVABLE}
+    return facts
