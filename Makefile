@@ -39,6 +39,7 @@ bench: $(TEST)
 	$(BIN)/python benchmarks/parse.py
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/htn.py
+	$(BIN)/python benchmarks/verify.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

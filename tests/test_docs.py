@@ -1,4 +1,7 @@
-"""The Python examples in README.md and docs/ run, and print what their comments say."""
+"""The Python examples in README.md and docs/ run, and print what their comments say.
+
+Every ```python block runs; a ```py block is an illustration that needs data the docs cannot
+ship (a recorded demo file) and is exercised by the tests named in it instead."""
 
 from __future__ import annotations
 

@@ -117,7 +117,9 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
         for state in _states(env, scene, rng):
             env.sim.set_state_from_flattened(state)
             env.sim.forward()
+            vector = replay.atoms(states=state[None], atoms=atoms).values[0]  # the vectorised path
             replay.set_state(state)
+            assert [replay.holds(*a) for a in atoms] == list(vector)
             for atom in atoms:
                 try:
                     theirs = bool(env.env._eval_predicate(list(atom)))

@@ -101,7 +101,7 @@ class Replay:
         catalog = catalog or load_catalog()
         self._entities: dict[str, int] = {}
         self._ents: list[_Entity] = []
-        geom_owner = np.full(model.ngeom, -1, dtype=int)
+        geom_owner = np.full(model.ngeom, -1, dtype=int)  # -1 until filled; then mapped to n below
         for name, category in (*scene.objects.items(), *scene.fixtures.items()):
             if category in catalog.workspaces:
                 continue  # LIBERO does not instantiate the table or floor
@@ -118,9 +118,11 @@ class Replay:
             )
             self._entities[name] = index
             geom_owner[list(geoms)] = index
+        geom_owner[geom_owner < 0] = len(self._ents)  # the "not an entity" slot of the contact tables
         self._geom_owner = geom_owner
-        self._left = np.array([self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in LEFT_FINGER])
-        self._right = np.array([self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in RIGHT_FINGER])
+        self._finger = np.zeros(model.ngeom, dtype=np.int8)
+        self._finger[[self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in LEFT_FINGER]] = 1
+        self._finger[[self._id(mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in RIGHT_FINGER]] = 2
         self._regions: dict[str, _Region] = {}
         declared = set(scene.objects) | set(scene.fixtures)
         for key, region in scene.regions.items():
@@ -131,9 +133,14 @@ class Replay:
             joints = tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] == model.site_bodyid[site])
             thresholds = self._ents[parent].thresholds if parent is not None else {}
             self._regions[key] = _Region(key, site, parent, joints, thresholds)
-        self._pairs: set[tuple[int, int]] = set()
-        self._touch_left: set[int] = set()
-        self._touch_right: set[int] = set()
+        self._contacts: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._movable = np.array([e.movable for e in self._ents], dtype=bool)
+        self._bodies = np.array([e.body for e in self._ents], dtype=int)
+        self._sites = np.array([r.site for r in self._regions.values()], dtype=int)
+        self._region_index = {k: i for i, k in enumerate(self._regions)}
+        self._region_parent = np.array(
+            [r.parent if r.parent is not None else -1 for r in self._regions.values()], dtype=int
+        )
 
     # -- construction --------------------------------------------------------------------------
 
@@ -173,26 +180,32 @@ class Replay:
         self.data.qvel[:] = state[1 + nq :]
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_collision(self.model, self.data)
-        ncon = self.data.ncon
-        g1 = self.data.contact.geom1[:ncon]
-        g2 = self.data.contact.geom2[:ncon]
-        o1, o2 = self._geom_owner[g1], self._geom_owner[g2]
-        both = (o1 >= 0) & (o2 >= 0)
-        self._pairs = {(int(min(a, b)), int(max(a, b))) for a, b in zip(o1[both], o2[both], strict=True)}
-        self._touch_left = self._touching(g1, g2, o1, o2, self._left)
-        self._touch_right = self._touching(g1, g2, o1, o2, self._right)
+        self._contacts = None  # read from data.contact when first asked
 
-    @staticmethod
-    def _touching(
-        g1: np.ndarray, g2: np.ndarray, o1: np.ndarray, o2: np.ndarray, finger: np.ndarray
-    ) -> set[int]:
-        hit1, hit2 = np.isin(g1, finger), np.isin(g2, finger)
-        return {int(x) for x in o2[hit1 & (o2 >= 0)]} | {int(x) for x in o1[hit2 & (o1 >= 0)]}
+    def _contact_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Entity×entity contact matrix and which entities touch the left and right finger."""
+        if self._contacts is None:
+            ncon = self.data.ncon
+            g1, g2 = self.data.contact.geom1[:ncon], self.data.contact.geom2[:ncon]
+            o1, o2 = self._geom_owner[g1], self._geom_owner[g2]
+            n = len(self._ents)
+            pairs = np.zeros((n + 1, n + 1), dtype=bool)  # row/column n collects "not an entity"
+            pairs[o1, o2] = True
+            pairs |= pairs.T
+            f1, f2 = self._finger[g1], self._finger[g2]
+            left = np.zeros(n + 1, dtype=bool)
+            right = np.zeros(n + 1, dtype=bool)
+            left[o2[f1 == 1]] = True
+            left[o1[f2 == 1]] = True
+            right[o2[f1 == 2]] = True
+            right[o1[f2 == 2]] = True
+            self._contacts = (pairs[:n, :n], left[:n], right[:n])
+        return self._contacts
 
     # -- predicates ----------------------------------------------------------------------------
 
     def _contact(self, a: int, b: int) -> bool:
-        return (min(a, b), max(a, b)) in self._pairs
+        return bool(self._contact_tables()[0][a, b])
 
     def _pos(self, entity: int) -> np.ndarray:
         position: np.ndarray = self.data.xpos[self._ents[entity].body]
@@ -258,9 +271,8 @@ class Replay:
         if len(args) != arity:
             raise SimError(f"{pred} takes {arity} argument(s), got {len(args)}")
         if pred == "handempty":
-            return not (
-                self._touch_left & self._touch_right & {i for i, e in enumerate(self._ents) if e.movable}
-            )
+            _, left, right = self._contact_tables()
+            return not bool(np.any(left & right & self._movable))
         if pred in ("in", "on"):
             x = self._entity(args[0])
             target = args[1]
@@ -274,7 +286,8 @@ class Replay:
             return bool(self._pos(self._entity(args[0]))[2] >= UP_HEIGHT)
         if pred == "grasped":
             x = self._entity(args[0])
-            return x in self._touch_left and x in self._touch_right
+            _, left, right = self._contact_tables()
+            return bool(left[x] and right[x])
         joints, thresholds = self._unit(args[0])
         every = pred in ("close", "turnoff")
         if not joints:  # LIBERO's vacuous cases: Open/TurnOn false, Close/TurnOff true
@@ -321,6 +334,64 @@ class Replay:
                 atoms += [(p, name) for p in ("open", "close", "turnon", "turnoff") if p in thresholds]
         return atoms
 
+    def _plan(self, atoms: Sequence[GroundAtom]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each atom as (kind, i, j) for the vectorised evaluation; kind 6 falls back to `holds`."""
+        kinds, first, second = [], [], []
+        for atom in atoms:
+            pred, args = atom[0].lower(), atom[1:]
+            kind, i, j = 6, 0, 0
+            if pred == "handempty":
+                kind = 0
+            elif pred in ("grasped", "up") and args[0] in self._entities:
+                kind, i = (1 if pred == "grasped" else 2), self._entities[args[0]]
+            elif pred in ("in", "on") and len(args) == 2 and args[0] in self._entities:
+                i = self._entities[args[0]]
+                if args[1] in self._regions:
+                    kind, j = (3 if pred == "in" else 4), self._region_index[args[1]]
+                elif pred == "on" and args[1] in self._entities:
+                    kind, j = 5, self._entities[args[1]]
+            kinds.append(kind)
+            first.append(i)
+            second.append(j)
+        return np.array(kinds, dtype=int), np.array(first, dtype=int), np.array(second, dtype=int)
+
+    def _tables(self, kinds: set[int]) -> dict[int, np.ndarray]:
+        """The In (3), On-region (4), On-entity (5), Grasped (1), Up (2) and HandEmpty (0) values of
+        the current state for every entity at once — LIBERO's formulas vectorised; only ``kinds``."""
+        out: dict[int, np.ndarray] = {}
+        p = self.data.xpos[self._bodies]
+        if kinds & {0, 1, 4, 5}:
+            pairs, left, right = self._contact_tables()
+            grasped = left & right
+            out[0] = np.array([not np.any(grasped & self._movable)])
+            out[1] = grasped
+        if 2 in kinds:
+            out[2] = p[:, 2] >= UP_HEIGHT
+        if kinds & {3, 4}:
+            c = self.data.site_xpos[self._sites]
+            rot = self.data.site_xmat[self._sites].reshape(-1, 3, 3)
+            size = self.model.site_size[self._sites]
+        if 3 in kinds:
+            extent = np.abs(np.einsum("rij,rj->ri", rot, size))
+            low, high = c - extent, c + extent
+            low[:, 2] -= IN_Z_SLACK
+            out[3] = np.all((low[None] < p[:, None]) & (p[:, None] < high[None]), axis=2)
+        if 4 in kinds:
+            d = np.einsum("rij,erj->eri", rot, p[:, None, :] - c[None])
+            under = (
+                (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
+                & (d[..., 2] < size[None, :, 2] + ON_Z_ABOVE)
+                & (np.abs(d[..., 0]) < size[None, :, 0])
+                & (np.abs(d[..., 1]) < size[None, :, 1])
+            )
+            has_parent = self._region_parent >= 0
+            touching = np.where(has_parent[None, :], pairs[:, np.maximum(self._region_parent, 0)], True)
+            out[4] = under & touching
+        if 5 in kinds:
+            xy = np.linalg.norm(p[:, None, :2] - p[None, :, :2], axis=2)
+            out[5] = (p[None, :, 2] <= p[:, None, 2]) & pairs.T & (xy < ON_XY_RADIUS)
+        return out
+
     def atoms(
         self,
         frames: Sequence[int] | None = None,
@@ -329,15 +400,29 @@ class Replay:
         atoms: Sequence[GroundAtom] | None = None,
     ) -> TruthTable:
         """The truth table of ``atoms`` (default: every ground atom) over the demo's ``frames``,
-        or over explicit ``states`` (rows of flattened states)."""
+        or over explicit ``states`` (rows of flattened states). Vectorised: one pass per state."""
         if states is None:
             if self.demo is None or frames is None:
                 raise SimError("give frames of the demo this replay came from, or explicit states")
             states = self.demo.states_at(frames)
         rows = np.atleast_2d(np.asarray(states, dtype=float))
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
+        kinds, first, second = self._plan(chosen)
+        fallback = np.flatnonzero(kinds == 6)
+        present = set(kinds.tolist()) - {6}
+        masks = {kind: kinds == kind for kind in present}
         values = np.zeros((len(rows), len(chosen)), dtype=bool)
-        for i, state in enumerate(rows):
+        for row, state in enumerate(rows):
             self.set_state(state)
-            values[i] = [self.holds(*a) for a in chosen]
+            tables = self._tables(present)
+            for kind, mask in masks.items():
+                table = tables[kind]
+                if kind == 0:
+                    values[row, mask] = table[0]
+                elif kind in (1, 2):
+                    values[row, mask] = table[first[mask]]
+                else:
+                    values[row, mask] = table[first[mask], second[mask]]
+            for j in fallback:
+                values[row, j] = self.holds(*chosen[j])
         return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)
