@@ -38,7 +38,10 @@ def _record(bddl: Path) -> tuple[str, np.ndarray]:
     env.seed(3)
     env.reset()
     xml = env.sim.model.get_xml()
+    reset_state = env.sim.get_state().flatten()
     env.env.reset_from_xml_string(xml)
+    env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
+    env.sim.forward()
     model = env.sim.model._model
     adr = model.jnt_qposadr[model.joint("wooden_cabinet_1_middle_level").id]
     states = []

@@ -110,7 +110,10 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
         env.seed(0)
         env.reset()
         xml = env.sim.model.get_xml()
+        reset_state = env.sim.get_state().flatten()
         env.env.reset_from_xml_string(xml)  # LIBERO's replay route: both sides use the saved model
+        env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
+        env.sim.forward()
         replay = Replay.from_xml(xml, scene)
         atoms = [a for a in replay.ground_atoms() if a[0] not in ("grasped", "handempty")]
         goal = {(a.predicate, *a.args) for a in scene.goal_atoms()}

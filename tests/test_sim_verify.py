@@ -41,7 +41,10 @@ def drawer_demo(libero_task: Callable[[str, str], Path], tmp_path_factory: pytes
     env.seed(3)
     env.reset()
     xml = env.sim.model.get_xml()
+    reset_state = env.sim.get_state().flatten()
     env.env.reset_from_xml_string(xml)
+    env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
+    env.sim.forward()
     model = env.sim.model._model
     adr = model.jnt_qposadr[model.joint("wooden_cabinet_1_middle_level").id]
     start = float(env.sim.data._data.qpos[adr])
@@ -166,3 +169,24 @@ def test_assets_are_remapped_from_another_machine(drawer_demo: Path) -> None:
     files = re.findall(r'file="([^"]*)"', remapped)
     assert files and all(Path(f).exists() for f in files)
     assert Replay.from_xml(moved, _scene(bddl)).knows("plate_1")
+
+
+def test_abstract_trace_matches_the_plans_states(
+    drawer_demo: Path, libero_task: Callable[[str, str], Path]
+) -> None:
+    """At the segment boundaries the demo's symbolic state equals UP's state of the plan, on
+    every fact about the units, the hand and where things are."""
+    from aas_plan import Plan, plan
+    from aas_plan.planning.trace import plan_states
+
+    scene = _scene(libero_task(*TASK))
+    result = plan(scene)
+    assert isinstance(result, Plan) and [str(s) for s in result.steps] == [
+        "open(wooden_cabinet_1_middle_region)"
+    ]
+    with DemoFile(drawer_demo) as demos:
+        observed = abstract_trace(demos["demo_0"], scene, [0, T - 1])
+    universe = set().union(*observed)
+    expected = plan_states(scene, result, universe | {("opened", "wooden_cabinet_1_middle_region")})
+    for seen, planned in zip(observed, expected, strict=True):
+        assert seen == planned, (sorted(seen - planned), sorted(planned - seen))

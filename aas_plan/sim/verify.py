@@ -217,15 +217,17 @@ def abstract_trace(
 
 
 def _observable_facts(problem: Problem) -> set[Fact]:
-    """Every ground observable fact of the scene: the goal, the initial state and the
-    facts the operators can add or delete over the scene's objects."""
+    """Every ground observable fact the planner's model can speak of: things on supports, in
+    containers (not "in" a table area, which LIBERO's box test also grants), held, and the
+    units' and switches' states; plus whatever the initial state and goal name."""
     movable = [n for n, t in problem.objects.items() if t == "movable"]
-    places = [n for n, t in problem.objects.items() if t in ("movable", "region")]
+    supports = {f[1] for f in problem.init if f[0] == "support"}
+    containers = {f[1] for f in problem.init if f[0] == "container"}
     facts: set[Fact] = {("hand_empty",)}
-    facts |= {("grasped", m) for m in movable}
-    facts |= {(p, m, place) for m in movable for place in places if place != m for p in ("on", "at")}
-    facts |= {("in", m, place) for m in movable for place in places if problem.objects[place] == "region"}
-    facts |= {("clear", m) for m in movable}
+    facts |= {("grasped", m) for m in movable} | {("clear", m) for m in movable}
+    facts |= {("on", m, s) for m in movable for s in supports if s != m}
+    facts |= {("in", m, c) for m in movable for c in containers}
+    facts |= {("at", m, place) for m in movable for place in supports | containers if place != m}
     units = [f[1] for f in problem.init if f[0] == "openable"]
     facts |= {(p, u) for u in units for p in ("opened", "closed")}
     switches = [f[1] for f in problem.init if f[0] == "switchable"]
