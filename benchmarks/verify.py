@@ -23,6 +23,7 @@ from aas_plan import BDDLWarning, load_bddl
 from aas_plan.libero_paths import bddl_files
 from aas_plan.segments import Segment, Segmentation
 from aas_plan.sim import DemoFile, DemoRecord, Replay, write_demo_file
+from aas_plan.sim.libero_env import recording_env
 from aas_plan.sim.verify import verify
 
 SUITE, PART = "libero_goal", "open_the_middle_drawer_of_the_cabinet"
@@ -30,18 +31,7 @@ T, DEMOS = 60, 50
 
 
 def _record(bddl: Path) -> tuple[str, np.ndarray]:
-    from libero.libero.envs.env_wrapper import ControlEnv
-
-    env = ControlEnv(
-        bddl_file_name=str(bddl), use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
-    )
-    env.seed(3)
-    env.reset()
-    xml = env.sim.model.get_xml()
-    reset_state = env.sim.get_state().flatten()
-    env.env.reset_from_xml_string(xml)
-    env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
-    env.sim.forward()
+    env, xml = recording_env(bddl, seed=3)
     model = env.sim.model._model
     adr = model.jnt_qposadr[model.joint("wooden_cabinet_1_middle_level").id]
     states = []

@@ -17,6 +17,7 @@ import pytest
 
 from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.sim import Replay
+from aas_plan.sim.libero_env import recording_env
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
 
@@ -87,8 +88,6 @@ def _has(model: Any, kind: str, name: str) -> bool:
 
 @pytest.fixture(scope="module")
 def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
-    from libero.libero.envs.env_wrapper import ControlEnv
-
     rng = np.random.default_rng(0)
     results: dict[str, Any] = {
         "total": 0,
@@ -104,16 +103,7 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BDDLWarning)
             scene = load_bddl(path)
-        env = ControlEnv(
-            bddl_file_name=str(path), use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
-        )
-        env.seed(0)
-        env.reset()
-        xml = env.sim.model.get_xml()
-        reset_state = env.sim.get_state().flatten()
-        env.env.reset_from_xml_string(xml)  # LIBERO's replay route: both sides use the saved model
-        env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
-        env.sim.forward()
+        env, xml = recording_env(path, seed=0)  # both sides then use the saved model
         replay = Replay.from_xml(xml, scene)
         atoms = [a for a in replay.ground_atoms() if a[0] not in ("grasped", "handempty")]
         goal = {(a.predicate, *a.args) for a in scene.goal_atoms()}

@@ -16,6 +16,7 @@ from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.cli import main
 from aas_plan.segments import Segment, Segmentation
 from aas_plan.sim import DemoFile, DemoRecord, Replay, SimError, remap_assets, write_demo_file
+from aas_plan.sim.libero_env import recording_env
 from aas_plan.sim.verify import abstract_trace, verify
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
@@ -32,19 +33,8 @@ def _scene(path: Path) -> Scene:
 @pytest.fixture(scope="module")
 def drawer_demo(libero_task: Callable[[str, str], Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A LIBERO rollout in which the middle drawer is driven open over 60 steps, saved as LIBERO does."""
-    from libero.libero.envs.env_wrapper import ControlEnv
-
     bddl = libero_task(*TASK)
-    env = ControlEnv(
-        bddl_file_name=str(bddl), use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
-    )
-    env.seed(3)
-    env.reset()
-    xml = env.sim.model.get_xml()
-    reset_state = env.sim.get_state().flatten()
-    env.env.reset_from_xml_string(xml)
-    env.sim.set_state_from_flattened(reset_state)  # as LIBERO's DataCollectionWrapper does
-    env.sim.forward()
+    env, xml = recording_env(bddl, seed=3)
     model = env.sim.model._model
     adr = model.jnt_qposadr[model.joint("wooden_cabinet_1_middle_level").id]
     start = float(env.sim.data._data.qpos[adr])
