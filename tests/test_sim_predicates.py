@@ -18,6 +18,7 @@ import pytest
 from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.sim import Replay
 from aas_plan.sim.libero_env import recording_env
+from aas_plan.sim.replay import LEFT_FINGER, RIGHT_FINGER
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
 
@@ -64,6 +65,16 @@ def _states(env: Any, scene: Scene, rng: np.random.Generator) -> Iterator[np.nda
                 state = base.copy()
                 state[1 + adr : 1 + adr + 3] = target + np.asarray(offset)
                 yield state
+    grip = data.site_xpos[model.site("gripper0_grip_site").id].copy()
+    fingers = [model.jnt_qposadr[model.joint(f"gripper0_finger_joint{i}").id] for i in (1, 2)]
+    for name in scene.objects:  # each object held between the fingers, open to closed
+        adr = model.jnt_qposadr[model.joint(f"{name}_joint0").id]
+        for opening in (0.04, 0.02, 0.01, 0.0):
+            for dz in (0.0, -0.02):
+                state = base.copy()
+                state[1 + adr : 1 + adr + 3] = grip + np.array([0.0, 0.0, dz])
+                state[1 + fingers[0]], state[1 + fingers[1]] = opening, -opening
+                yield state
     for j in range(model.njnt):
         if (
             model.jnt_type[j] in (2, 3)
@@ -97,6 +108,9 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
         "bad": [],
         "families": set(),
         "goal_seen": {},
+        "grasp_total": 0,
+        "grasp_agree": 0,
+        "grasp_true": 0,
     }
     for suite, part, family in TASKS:
         path = libero_task(suite, part)
@@ -113,6 +127,16 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
             vector = replay.atoms(states=state[None], atoms=atoms).values[0]  # the vectorised path
             replay.set_state(state)
             assert [replay.holds(*a) for a in atoms] == list(vector)
+            for name in scene.objects:  # Grasped against robosuite's own grasp check, same finger groups
+                theirs = env.env._check_grasp(
+                    gripper=[list(LEFT_FINGER), list(RIGHT_FINGER)], object_geoms=env.env.get_object(name)
+                )
+                ours = replay.holds("grasped", name)
+                results["grasp_total"] += 1
+                results["grasp_agree"] += ours == theirs
+                results["grasp_true"] += bool(theirs)
+                if ours != theirs:
+                    results["bad"].append((path.name, ("grasped", name), ours, theirs, None))
             for atom in atoms:
                 try:
                     theirs = bool(env.env._eval_predicate(list(atom)))
@@ -139,11 +163,21 @@ def test_goal_atoms_agree_exactly(agreement: dict[str, Any]) -> None:
     assert agreement["goal_agree"] == agreement["goal_total"], agreement["bad"][:20]
 
 
+def test_grasped_agrees_with_robosuite(agreement: dict[str, Any]) -> None:
+    assert agreement["grasp_true"] >= 10, "no state held an object between both fingers"
+    assert agreement["grasp_agree"] == agreement["grasp_total"], [
+        b for b in agreement["bad"] if b[1][0] == "grasped"
+    ]
+
+
 def test_all_atoms_agree_to_99_5_percent(agreement: dict[str, Any]) -> None:
     rate = agreement["agree"] / agreement["total"]
     for name, atom, ours, theirs, margin in agreement["bad"][:30]:
         print(f"{name}: {atom} ours={ours} libero={theirs} margin={margin}")
-    print(f"agreement {agreement['agree']}/{agreement['total']} = {rate:.5f}")
+    print(
+        f"agreement {agreement['agree']}/{agreement['total']} = {rate:.5f}; grasped "
+        f"{agreement['grasp_agree']}/{agreement['grasp_total']} ({agreement['grasp_true']} held)"
+    )
     assert agreement["families"] == {"kitchen", "living room", "study", "tabletop", "floor"}
     assert agreement["total"] > 50_000
     assert rate >= 0.995
