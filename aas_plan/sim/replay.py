@@ -222,23 +222,33 @@ class Replay:
             )
         return self._entities[name]
 
-    def _in(self, x: int, region: _Region) -> bool:
+    def _in_margin(self, x: int, region: _Region) -> float:
+        """How far x's origin lies inside In's box (LIBERO §2.3); In holds iff it is > 0."""
         p = self._pos(x)
         c = self.data.site_xpos[region.site]
         rot = self.data.site_xmat[region.site].reshape(3, 3)
         extent = np.abs(rot @ self.model.site_size[region.site])
         low, high = c - extent, c + extent
         low[2] -= IN_Z_SLACK
-        return bool(np.all(low < p) and np.all(p < high))
+        return float(np.min(np.minimum(p - low, high - p)))
 
-    def _on_region(self, x: int, region: _Region) -> bool:
+    def _on_margin(self, x: int, region: _Region) -> float:
+        """How far x's origin lies inside On's window above a region (LIBERO §2.4), > 0 inside."""
         p = self._pos(x)
         c = self.data.site_xpos[region.site]
         rot = self.data.site_xmat[region.site].reshape(3, 3)
         s = self.model.site_size[region.site]
         d = rot @ (p - c)  # LIBERO multiplies by site_xmat itself (not its transpose)
-        under = s[2] - ON_Z_BELOW < d[2] < s[2] + ON_Z_ABOVE and abs(d[0]) < s[0] and abs(d[1]) < s[1]
-        return bool(under and (region.parent is None or self._contact(region.parent, x)))
+        return float(
+            min(s[0] - abs(d[0]), s[1] - abs(d[1]), d[2] - (s[2] - ON_Z_BELOW), s[2] + ON_Z_ABOVE - d[2])
+        )
+
+    def _in(self, x: int, region: _Region) -> bool:
+        return self._in_margin(x, region) > 0
+
+    def _on_region(self, x: int, region: _Region) -> bool:
+        touching = region.parent is None or self._contact(region.parent, x)
+        return self._on_margin(x, region) > 0 and touching
 
     def _on_entity(self, x: int, y: int) -> bool:
         px, py = self._pos(x), self._pos(y)
@@ -300,20 +310,8 @@ class Replay:
         pred = predicate.lower()
         if pred not in ("in", "on") or len(args) != 2 or args[1] not in self._regions:
             return None
-        region = self._regions[args[1]]
-        p = self._pos(self._entity(args[0]))
-        c = self.data.site_xpos[region.site]
-        rot = self.data.site_xmat[region.site].reshape(3, 3)
-        s = self.model.site_size[region.site]
-        if pred == "in":
-            extent = np.abs(rot @ s)
-            low, high = c - extent, c + extent
-            low[2] -= IN_Z_SLACK
-            return float(np.min(np.minimum(p - low, high - p)))
-        d = rot @ (p - c)
-        return float(
-            min(s[0] - abs(d[0]), s[1] - abs(d[1]), d[2] - (s[2] - ON_Z_BELOW), s[2] + ON_Z_ABOVE - d[2])
-        )
+        x, region = self._entity(args[0]), self._regions[args[1]]
+        return self._in_margin(x, region) if pred == "in" else self._on_margin(x, region)
 
     # -- tables --------------------------------------------------------------------------------
 
@@ -357,7 +355,9 @@ class Replay:
 
     def _tables(self, kinds: set[int]) -> dict[int, np.ndarray]:
         """The In (3), On-region (4), On-entity (5), Grasped (1), Up (2) and HandEmpty (0) values of
-        the current state for every entity at once — LIBERO's formulas vectorised; only ``kinds``."""
+        the current state for every entity at once; only ``kinds``. The batch twin of `_in_margin`,
+        `_on_margin` and `_on_entity` (one formula each, vectorised; the agreement test checks that
+        both paths give the same value on every state)."""
         out: dict[int, np.ndarray] = {}
         p = self.data.xpos[self._bodies]
         if kinds & {0, 1, 4, 5}:
