@@ -36,6 +36,7 @@ ON_Z_BELOW = 0.005
 ON_Z_ABOVE = 0.10
 UP_HEIGHT = 1.0
 PREDICATES = ("in", "on", "up", "open", "close", "turnon", "turnoff", "grasped", "handempty")
+_MIN_VECTOR_JOINT_ATOMS = 4
 
 
 @dataclass(frozen=True)
@@ -353,6 +354,52 @@ class Replay:
             second.append(j)
         return np.array(kinds, dtype=int), np.array(first, dtype=int), np.array(second, dtype=int)
 
+    def _joint_plan(
+        self, atoms: Sequence[GroundAtom], candidates: np.ndarray
+    ) -> tuple[tuple[np.ndarray, ...] | None, np.ndarray]:
+        """Open/Close/TurnOn/TurnOff atoms as flat joint tests (qpos address, comparison, limit),
+        one run of joints per atom; the rest stay for `holds`."""
+        codes = {"<": 0, "<=": 1, ">": 2, ">=": 3}
+        index: list[int] = []
+        adrs: list[int] = []
+        ops: list[int] = []
+        limits: list[float] = []
+        starts: list[int] = []
+        every: list[bool] = []
+        rest: list[int] = []
+        for j in candidates:
+            pred, args = atoms[j][0].lower(), atoms[j][1:]
+            unit = None
+            if pred in ("open", "close", "turnon", "turnoff") and len(args) == 1:
+                name = args[0]
+                if name in self._regions or (
+                    name in self._entities and not self._ents[self._entities[name]].movable
+                ):
+                    unit = self._unit(name)
+            if unit is None or not unit[0] or pred not in unit[1]:
+                rest.append(j)
+                continue
+            joints, thresholds = unit
+            threshold = thresholds[pred]
+            index.append(j)
+            starts.append(len(adrs))
+            every.append(pred in ("close", "turnoff"))
+            for joint in joints:
+                adrs.append(self.model.jnt_qposadr[joint])
+                ops.append(codes[threshold.op])
+                limits.append(threshold.value)
+        if len(index) < _MIN_VECTOR_JOINT_ATOMS:  # a few scalar tests are cheaper than the array pass
+            return None, np.asarray(candidates, dtype=int)
+        plan = (
+            np.asarray(index),
+            np.asarray(adrs),
+            np.asarray(ops),
+            np.asarray(limits, dtype=float),
+            np.asarray(starts),
+            np.asarray(every),
+        )
+        return plan, np.asarray(rest, dtype=int)
+
     def _tables(self, kinds: set[int]) -> dict[int, np.ndarray]:
         """The In (3), On-region (4), On-entity (5), Grasped (1), Up (2) and HandEmpty (0) values of
         the current state for every entity at once; only ``kinds``. The batch twin of `_in_margin`,
@@ -372,12 +419,12 @@ class Replay:
             rot = self.data.site_xmat[self._sites].reshape(-1, 3, 3)
             size = self.model.site_size[self._sites]
         if 3 in kinds:
-            extent = np.abs(np.einsum("rij,rj->ri", rot, size))
+            extent = np.abs((rot @ size[:, :, None])[:, :, 0])
             low, high = c - extent, c + extent
             low[:, 2] -= IN_Z_SLACK
             out[3] = np.all((low[None] < p[:, None]) & (p[:, None] < high[None]), axis=2)
         if 4 in kinds:
-            d = np.einsum("rij,erj->eri", rot, p[:, None, :] - c[None])
+            d = (rot[None] @ (p[:, None, :] - c[None])[..., None])[..., 0]
             under = (
                 (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
                 & (d[..., 2] < size[None, :, 2] + ON_Z_ABOVE)
@@ -388,7 +435,7 @@ class Replay:
             touching = np.where(has_parent[None, :], pairs[:, np.maximum(self._region_parent, 0)], True)
             out[4] = under & touching
         if 5 in kinds:
-            xy = np.linalg.norm(p[:, None, :2] - p[None, :, :2], axis=2)
+            xy = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
             out[5] = (p[None, :, 2] <= p[:, None, 2]) & pairs.T & (xy < ON_XY_RADIUS)
         return out
 
@@ -409,6 +456,7 @@ class Replay:
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
         kinds, first, second = self._plan(chosen)
         fallback = np.flatnonzero(kinds == 6)
+        joint_atoms, fallback = self._joint_plan(chosen, fallback)
         present = set(kinds.tolist()) - {6}
         masks = {kind: kinds == kind for kind in present}
         values = np.zeros((len(rows), len(chosen)), dtype=bool)
@@ -423,6 +471,13 @@ class Replay:
                     values[row, mask] = table[first[mask]]
                 else:
                     values[row, mask] = table[first[mask], second[mask]]
+            if joint_atoms is not None:
+                index, adrs, ops, limits, starts, every = joint_atoms
+                q = self.data.qpos[adrs]
+                passed = np.choose(ops, [q < limits, q <= limits, q > limits, q >= limits])
+                values[row, index] = np.where(
+                    every, np.logical_and.reduceat(passed, starts), np.logical_or.reduceat(passed, starts)
+                )
             for j in fallback:
                 values[row, j] = self.holds(*chosen[j])
         return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)
