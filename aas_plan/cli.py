@@ -147,10 +147,7 @@ def cmd_hddl(args: argparse.Namespace) -> int:
 def _print_tree(scene: Scene) -> int:
     tree = decompose(scene)
     if isinstance(tree, NoPlan):
-        _print_err(
-            f"{scene.source}: no plan: {tree.reason}"
-            + (f": {'; '.join(tree.blocked)}" if tree.blocked else "")
-        )
+        _print_err(f"{scene.source}: no plan: {tree.message}")
         return EXIT_NO_PLAN
     print(tree.render())
     return EXIT_OK if tree.plan.valid else EXIT_NO_PLAN
@@ -172,8 +169,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _print_err(f"aas-plan plan: error: {err}")
         return EXIT_BAD_INPUT
     if isinstance(result, NoPlan):
-        detail = "; ".join(result.blocked)
-        _print_err(f"{args.file}: no plan: {result.reason}" + (f": {detail}" if detail else ""))
+        _print_err(f"{args.file}: no plan: {result.message}")
         return EXIT_NO_PLAN
     if args.json:
         print(json.dumps(result.to_json_dict(), indent=2))

@@ -58,6 +58,10 @@ def test_equality_ignores_spans_and_source(scene: Scene) -> None:
     assert moved.init[0].span is not None and scene.init[0].span is not None
     assert moved.init[0].span.line == scene.init[0].span.line + 2
     assert moved.source == "elsewhere.bddl"
+    declared = moved.span_of("akita_black_bowl_1")
+    assert declared is not None and scene.span_of("akita_black_bowl_1") is not None
+    assert declared.line == scene.span_of("akita_black_bowl_1").line + 2  # type: ignore[union-attr]
+    assert moved.span_of("nothing") is None
 
 
 def test_json_has_the_documented_shape(scene: Scene) -> None:

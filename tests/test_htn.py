@@ -193,3 +193,13 @@ def test_aries_solves_a_sample_of_libero_tasks_from_hddl(
         assert validate(to_up(scene), ground).valid, path.name
         classical = classical_plans[path]
         assert isinstance(classical, Plan) and len(ground) >= len(classical)
+
+
+def test_a_goal_the_decomposer_cannot_take_is_a_no_plan() -> None:
+    text = (ROOT / "bddl" / "tabletop_bowl_on_plate.bddl").read_text()
+    either = text.replace(
+        "(And (On akita_black_bowl_1 plate_1))",
+        "(Or (On akita_black_bowl_1 plate_1) (On plate_1 akita_black_bowl_1))",
+    )
+    for result in (decompose(parse_bddl(either)), plan(parse_bddl(either), planner="htn")):
+        assert isinstance(result, NoPlan) and "not a conjunction" in result.reason

@@ -58,8 +58,11 @@ class TaskTree:
 
 def decompose(scene: Scene, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
     """Decompose the scene's goal into the schema's atomic steps; the flat plan is UP-validated."""
-    problem = scene_problem(scene)
     task = scene.task_name
+    try:
+        problem = scene_problem(scene)
+    except ValueError as err:  # a goal with or/not, or a category the catalog lacks
+        return NoPlan(task=task, planner="htn", reason=str(err))
     blocked = blocked_goals(problem)
     if blocked:
         return NoPlan(task=task, planner="htn", reason="goal out of reach", blocked=tuple(blocked))

@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.facts import scene_problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.planning.diagnose import blocked_goals
@@ -80,14 +80,6 @@ def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]]
     return [(a.action.name, *(str(p) for p in a.actual_parameters)) for a in result.plan.actions]
 
 
-def _htn(problem: Problem) -> list[tuple[str, ...]] | None:
-    from aas_plan.htn.decompose import decompose_problem, leaves
-    from aas_plan.htn.libero import LIBERO_HTN
-
-    nodes = decompose_problem(LIBERO_HTN, problem)
-    return None if nodes is None else [(n.name, *n.args) for n in leaves(nodes)]
-
-
 def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
     """Check a ground plan on the UP problem with UP's sequential plan validator."""
     from unified_planning.plans import ActionInstance, SequentialPlan
@@ -117,6 +109,11 @@ def plan(
     """
     if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
         raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
+    if planner == "htn":  # one HTN path: the plan is the decomposition tree's
+        from aas_plan.htn.tree import decompose
+
+        tree = decompose(scene)
+        return tree if isinstance(tree, NoPlan) else tree.plan
     task = scene.task_name
     try:
         problem = scene_problem(scene)
@@ -130,18 +127,12 @@ def plan(
         if planner == "pyperplan":
             deadline = time.monotonic() + time_limit
             ground = search_pyperplan(domain_text(schema), problem_text(problem, schema.name), deadline)
-        elif planner == "htn":
-            ground = _htn(problem)
         else:
             ground = _up_engine(planner.removeprefix("up:"), up, time_limit)
     except _OutOfTime:
         return NoPlan(task=task, planner=planner, reason=f"no plan found within {time_limit:g} s")
     if ground is None:
-        reason = (
-            "no decomposition of the goal tasks keeps every goal achieved"
-            if planner == "htn"
-            else "no sequence of atomic actions reaches the goal (search space exhausted)"
-        )
+        reason = "no sequence of atomic actions reaches the goal (search space exhausted)"
         return NoPlan(task=task, planner=planner, reason=reason)
     return Plan(
         task=task,

@@ -75,5 +75,10 @@ class NoPlan(_Frozen):
 
     ok: ClassVar[bool] = False
 
+    @property
+    def message(self) -> str:
+        """The reason, then each blocked goal atom: one line for a person."""
+        return self.reason + (f": {'; '.join(self.blocked)}" if self.blocked else "")
+
     def __bool__(self) -> bool:
         return False

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -77,8 +77,3 @@ def duration_slack(frames: int, bounds: Duration) -> float:
         return 0.0
     half = (hi - lo) / 2
     return 1.0 if half == 0 else min(frames - lo, hi - frames) / half
-
-
-def durations_of(segmentations: Sequence[Segmentation], op: str) -> list[int]:
-    """Every duration of class ``op`` in a batch of segmentations."""
-    return [s.duration for sg in segmentations for s in sg.segments if s.op == op]

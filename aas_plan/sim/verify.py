@@ -144,11 +144,11 @@ class _Facts:
         raise KeyError(pred)
 
 
-def _bind(op: Operator, args: Sequence[str], problem: Problem) -> dict[str, str]:
+def _bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) -> dict[str, str]:
     """Visible arguments plus implied ones, found from the scene's static facts."""
     visible = [p.name for p in op.params if not p.implied]
     binding = dict(zip(visible, args, strict=True))
-    statics = tuple(x for x in op.pre if x.predicate in {"door_of"})
+    statics = tuple(x for x in op.pre if x.predicate in static)
     for found in FactIndex(problem.init).matches(statics, binding):
         return found
     return binding
@@ -178,7 +178,7 @@ def verify(
     checks = []
     for i, seg in enumerate(segmentation.segments):
         op = schema.operator(seg.op)
-        binding = _bind(op, seg.args, problem)
+        binding = _bind(op, seg.args, problem, static)
         pre_lits = [x for x in op.pre if x.predicate not in static]
         post = [(x, True) for x in op.add] + [(x, False) for x in op.delete if x.predicate not in static]
         replay.set_state(demo.states_at([seg.start])[0])
