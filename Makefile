@@ -7,7 +7,7 @@ CORE   := $(VENV)/.installed-core
 TEST   := $(VENV)/.installed-test
 TASK   ?= bddl/kitchen_bowl_in_drawer.bddl
 
-.PHONY: demo test lint typecheck pytest bench clean
+.PHONY: demo test lint typecheck pytest bench clean osmesa
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -30,7 +30,15 @@ lint: $(TEST)
 typecheck: $(TEST)
 	$(BIN)/mypy aas_plan
 
-pytest: $(TEST)
+# Rendering camera images without a GPU goes through OSMesa (Debian's libosmesa6); the image
+# test needs it. Installed when missing and apt-get is at hand (as root).
+osmesa:
+	@ldconfig -p | grep -q libOSMesa || { command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ] && \
+	  { DEBIAN_FRONTEND=noninteractive apt-get install -y -q libosmesa6 >/dev/null || \
+	    { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q libosmesa6 >/dev/null; }; }; } || \
+	  echo "libosmesa6 is not installed: the camera-image test will fail (apt-get install libosmesa6)"
+
+pytest: $(TEST) osmesa
 	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest
 
 test: lint typecheck pytest
@@ -40,6 +48,8 @@ bench: $(TEST)
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/htn.py
 	$(BIN)/python benchmarks/verify.py
+	$(BIN)/python benchmarks/generate.py --seeds 10 --workers 2 --out .bench-demos
+	$(BIN)/python benchmarks/segment.py .bench-demos
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -2,14 +2,19 @@
 
 The pipeline reads left to right: `load_bddl` (a LIBERO task as a typed `Scene`) → `plan`
 (a validated sequence of atomic options from the schema Σ) or `decompose` (the same plan as an
-HTN task tree) → segmentation → verification on replayed MuJoCo states.
+HTN task tree) → segmentation (`StateSegmenter` from replayed states, or a VLM) → `verify` on
+replayed MuJoCo states; `generate` runs the options as scripted controllers in real LIBERO
+scenes, giving demonstrations with known boundaries.
 """
 
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
 from aas_plan.domain import to_pddl, to_up
 from aas_plan.htn import TaskTree, decompose, to_hddl
+from aas_plan.options import generate
 from aas_plan.planning import NoPlan, Plan, PlannerError, Step, plan
 from aas_plan.schema import LIBERO_SCHEMA, Schema
+from aas_plan.sim.segmenter import StateSegmenter
+from aas_plan.sim.verify import verify
 
 __version__ = "0.1.0"
 
@@ -22,9 +27,11 @@ __all__ = [
     "PlannerError",
     "Scene",
     "Schema",
+    "StateSegmenter",
     "Step",
     "TaskTree",
     "decompose",
+    "generate",
     "load_bddl",
     "parse_bddl",
     "plan",
@@ -32,4 +39,5 @@ __all__ = [
     "to_hddl",
     "to_pddl",
     "to_up",
+    "verify",
 ]

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from aas_plan._files import write_text_atomic
-from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl
+from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
 from aas_plan.bddl.model import formula_atoms
 from aas_plan.domain import domain_text, to_pddl
 from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
@@ -246,6 +246,19 @@ def cmd_metrics(args: argparse.Namespace) -> int:
 def _demo_scene(path: str, bddl: str | None, demo_file: DemoFile) -> Scene | None:
     """The scene of a demo file: ``--bddl`` if given, else the file's ``bddl_file_name``."""
     source = bddl or demo_file.attrs.get("bddl_file_name")
+    content = demo_file.attrs.get("bddl_file_content")
+    if (
+        not bddl
+        and source
+        and not Path(str(source)).exists()
+        and isinstance(content, str)
+        and "(define" in content
+    ):
+        try:
+            return parse_bddl(content, str(source))
+        except BDDLError as err:
+            _print_err(str(err))
+            return None
     if not source:
         _print_err(f"{path}: error: the file names no BDDL task (bddl_file_name); pass --bddl FILE")
         return None
@@ -291,6 +304,100 @@ def cmd_atoms(args: argparse.Namespace) -> int:
         marks = " ".join(f"{'T' if v else '.':>6}" for v in table.values[:, j])
         print(f"({' '.join(atom)})".ljust(width) + marks)
     return EXIT_OK
+
+
+class _Progress:
+    """A one-line progress bar on stderr: ``[#####-----] 5/10 rollouts, 4 ok``."""
+
+    def __init__(self, total: int, width: int = 30) -> None:
+        self.total, self.width, self.done, self.ok = total, width, 0, 0
+
+    def __call__(self, rollout: object) -> None:
+        self.done += 1
+        self.ok += bool(getattr(rollout, "success", False))
+        filled = round(self.width * self.done / max(self.total, 1))
+        bar = "#" * filled + "-" * (self.width - filled)
+        end = "\n" if self.done >= self.total else ""
+        print(
+            f"\r[{bar}] {self.done}/{self.total} rollouts, {self.ok} succeeded",
+            end=end,
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """``aas-plan generate FILE.bddl -n 10 -o OUT.hdf5``: scripted demos with known boundaries."""
+    if _scene_or_exit(args.bddl_file) is None:
+        return EXIT_BAD_INPUT
+    try:
+        from aas_plan.options.generate import generate
+    except ImportError as err:  # pragma: no cover - the libero extra is missing
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    try:
+        report = generate(
+            args.bddl_file,
+            args.n,
+            args.output,
+            seed=args.seed,
+            init=args.init,
+            images=args.images,
+            keep_failures=args.keep_failures,
+            progress=_Progress(args.n),
+        )
+    except ImportError as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    except ValueError as err:
+        _print_err(f"error: {err}")
+        return EXIT_NO_PLAN
+    print(f"{report.task}: {report.successes}/{report.attempts} rollouts succeeded; wrote {report.path}")
+    for failure in report.failures:
+        print(f"  failed: {failure}")
+    return EXIT_OK if report.successes else EXIT_REJECTED
+
+
+def cmd_segment(args: argparse.Namespace) -> int:
+    """``aas-plan segment DEMO.hdf5 [--bddl FILE] --json``: segment demos from replayed states."""
+    from aas_plan.sim.segmenter import StateSegmenter
+
+    results: list[dict[str, object]] = []
+    rejected = 0
+    try:
+        with DemoFile(args.demo_file) as demos:
+            scene = _demo_scene(args.demo_file, args.bddl, demos)
+            if scene is None:
+                return EXIT_BAD_INPUT
+            found = plan(scene)
+            if isinstance(found, NoPlan):
+                _print_err(f"{scene.task_name}: no plan: {found.message}")
+                return EXIT_NO_PLAN
+            ids = [args.demo] if args.demo else demos.demo_ids
+            segmenter = StateSegmenter()
+            for demo_id in ids:
+                result = segmenter.segment(demos[demo_id], scene, found)
+                if isinstance(result, Segmentation):
+                    results.append(json.loads(result.model_dump_json()))
+                    if not args.json:
+                        print(
+                            f"{demo_id}: "
+                            + "  ".join(
+                                f"{s.op}({', '.join(s.args)})[{s.start}-{s.end}] c={s.confidence:.2f}"
+                                for s in result.segments
+                            )
+                        )
+                else:
+                    rejected += 1
+                    results.append({"demo": demo_id, "rejected": list(result.reasons)})
+                    if not args.json:
+                        print(str(result))
+    except (DemoFileError, SimError, KeyError) as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    if args.json:
+        print(json.dumps(results if len(results) != 1 else results[0], indent=2))
+    return EXIT_REJECTED if rejected else EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -359,6 +466,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(run=cmd_atoms)
+
+    p = sub.add_parser(
+        "generate", help="run the scripted options in LIBERO and write demos with known boundaries"
+    )
+    p.add_argument("bddl_file", metavar="FILE.bddl")
+    p.add_argument("-n", type=int, default=10, help="rollouts to run (default 10)")
+    p.add_argument("-o", "--output", metavar="OUT.hdf5", required=True)
+    p.add_argument("--seed", type=int, default=0, help="first init state / reset seed (default 0)")
+    p.add_argument(
+        "--init",
+        choices=("libero", "sampled"),
+        default="libero",
+        help="LIBERO's own init states (default) or freshly sampled ones",
+    )
+    p.add_argument(
+        "--images", action="store_true", help="also record agentview and wrist images (needs rendering)"
+    )
+    p.add_argument(
+        "--keep-failures", action="store_true", help="write failed rollouts too (attr success=false)"
+    )
+    p.set_defaults(run=cmd_generate)
+
+    p = sub.add_parser("segment", help="segment demos into the plan's steps from replayed states (no VLM)")
+    p.add_argument("demo_file", metavar="DEMO.hdf5")
+    p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
+    p.add_argument("--demo", help="one demo group (default: every demo)")
+    p.add_argument("--json", action="store_true", help="print segmentations as JSON")
+    p.set_defaults(run=cmd_segment)
     return parser
 
 

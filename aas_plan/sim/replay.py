@@ -273,6 +273,15 @@ class Replay:
             raise SimError(f"{name!r} is a movable object: LIBERO's open/close/turnon/turnoff do not apply")
         return entity.joints, entity.thresholds
 
+    def joints(self, name: str) -> tuple[int, ...]:
+        """The articulation joints LIBERO's Open/Close/TurnOn/TurnOff read for a unit (a region
+        site or a fixture), in document order."""
+        return self._unit(name)[0]
+
+    def thresholds(self, name: str) -> dict[str, Threshold]:
+        """LIBERO's joint tests for a unit by predicate (``open``, ``close``, ``turnon``, ``turnoff``)."""
+        return dict(self._unit(name)[1])
+
     def holds(self, predicate: str, *args: str) -> bool:
         """Whether an atom holds in the current state, e.g. ``holds("in", "bowl_1", "drawer")``."""
         pred = predicate.lower()

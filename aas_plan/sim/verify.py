@@ -116,8 +116,8 @@ class VerificationReport:
         return "\n".join(lines)
 
 
-class _Facts:
-    """Schema facts evaluated on the replay's current state."""
+class SchemaFacts:
+    """Schema facts (the planner's vocabulary) evaluated on the replay's current state."""
 
     def __init__(self, replay: Replay, problem: Problem) -> None:
         self.replay = replay
@@ -126,6 +126,8 @@ class _Facts:
         self.movable = [n for n, t in problem.objects.items() if t == "movable"]
 
     def holds(self, fact: Fact, precondition: bool = False) -> bool:
+        """Whether ``fact`` holds; ``precondition`` picks the closed-world reading of
+        ``closed``/``turned_off`` (see the module docstring)."""
         pred, args = fact[0], fact[1:]
         rp = self.replay
         if precondition and pred in _NOT_THE_OTHER:
@@ -144,7 +146,7 @@ class _Facts:
         raise KeyError(pred)
 
 
-def _bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) -> dict[str, str]:
+def bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) -> dict[str, str]:
     """Visible arguments plus implied ones, found from the scene's static facts."""
     visible = [p.name for p in op.params if not p.implied]
     binding = dict(zip(visible, args, strict=True))
@@ -173,12 +175,12 @@ def verify(
     and the goal at the last frame, on the demo's replayed states."""
     replay = replay or Replay.from_demo(demo, scene)
     problem = scene_problem(scene)
-    facts = _Facts(replay, problem)
+    facts = SchemaFacts(replay, problem)
     static = {p.name for p in schema.predicates if p.static}
     checks = []
     for i, seg in enumerate(segmentation.segments):
         op = schema.operator(seg.op)
-        binding = _bind(op, seg.args, problem, static)
+        binding = bind(op, seg.args, problem, static)
         pre_lits = [x for x in op.pre if x.predicate not in static]
         post = [(x, True) for x in op.add] + [(x, False) for x in op.delete if x.predicate not in static]
         replay.set_state(demo.states_at([seg.start])[0])
@@ -207,7 +209,7 @@ def abstract_trace(
     compared step by step with the plan's own states."""
     replay = replay or Replay.from_demo(demo, scene)
     problem = scene_problem(scene)
-    facts = _Facts(replay, problem)
+    facts = SchemaFacts(replay, problem)
     candidates = sorted(f for f in _observable_facts(problem) if all(replay.knows(a) for a in f[1:]))
     out = []
     for state in demo.states_at(frames):

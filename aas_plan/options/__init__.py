@@ -1,0 +1,25 @@
+"""Executable options: a scripted OSC_POSE policy per operator of Σ, run in sequence with each
+option's termination β checked on the sim predicates, and demonstrations with known boundaries
+generated in real LIBERO scenes (`generate`, which needs the ``libero`` extra)."""
+
+from aas_plan.options.execute import Episode, OptionRun, execute
+from aas_plan.options.generate import GenerationReport, Rollout, generate, rollouts
+from aas_plan.options.geometry import Grasp, HeightMap, height_map, plan_grasp
+from aas_plan.options.policies import POLICIES
+from aas_plan.options.world import World
+
+__all__ = [
+    "POLICIES",
+    "Episode",
+    "GenerationReport",
+    "Grasp",
+    "HeightMap",
+    "OptionRun",
+    "Rollout",
+    "World",
+    "execute",
+    "generate",
+    "height_map",
+    "plan_grasp",
+    "rollouts",
+]

@@ -1,0 +1,167 @@
+"""The arm as OSC_POSE sees it: the grip site's pose, the fingers' opening, and the 7-D action
+that moves the grip site toward a target (delta xyz + axis-angle in [-1, 1], gripper -1 open / +1 close)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import mujoco
+import numpy as np
+
+#: OSC_POSE's default output scale: action 1 = 5 cm of position, 0.5 rad of rotation.
+POS_SCALE = 0.05
+ROT_SCALE = 0.5
+OPEN, CLOSE, HOLD = -1.0, 1.0, 0.0
+#: OSC covers about 40 % of a requested offset in one 50 ms step; ask for more than is left.
+GAIN, ROT_GAIN = 2.0, 1.5
+
+Action = np.ndarray
+
+
+def top_down(yaw: float) -> np.ndarray:
+    """The grip site's frame pointing down with its closing (x) axis at ``yaw`` in the table plane."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
+
+
+Orientation = float | np.ndarray  # a yaw (pointing down) or a full rotation matrix
+
+
+def as_matrix(orient: Orientation) -> np.ndarray:
+    """The grip site's target frame: a yaw means pointing down."""
+    return top_down(orient) if isinstance(orient, float | int | np.floating) else np.asarray(orient)
+
+
+def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """Axis-angle (world frame) that turns ``current`` into ``target``."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, (target @ current.T).reshape(-1))
+    vel = np.zeros(3)
+    mujoco.mju_quat2Vel(vel, quat, 1.0)
+    return vel
+
+
+class Arm:
+    """Reads the Panda's grip site and fingers off live MuJoCo data."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, prefix: str = "gripper0_") -> None:
+        self.model, self.data = model, data
+        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, f"{prefix}grip_site")
+        joints = [
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"{prefix}finger_joint{i}") for i in (1, 2)
+        ]
+        if self.site < 0 or min(joints) < 0:
+            raise ValueError(f"the model has no Panda gripper named {prefix}*")
+        self.finger_qpos = [int(model.jnt_qposadr[j]) for j in joints]
+        wrist = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "robot0_joint7")
+        self.wrist_qpos = int(model.jnt_qposadr[wrist]) if wrist >= 0 else -1
+        self.wrist_range = tuple(model.jnt_range[wrist]) if wrist >= 0 else (-np.inf, np.inf)
+        self.bodies = {
+            b
+            for b in range(model.nbody)
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(
+                ("robot0_", "gripper0_", "mount0_")
+            )
+        }
+
+    @property
+    def pos(self) -> np.ndarray:
+        return np.array(self.data.site_xpos[self.site])
+
+    @property
+    def mat(self) -> np.ndarray:
+        return np.array(self.data.site_xmat[self.site]).reshape(3, 3)
+
+    @property
+    def yaw(self) -> float:
+        """Yaw of the closing direction (the site's x axis) in the table plane."""
+        x = self.mat[:, 0]
+        return float(np.arctan2(x[1], x[0]))
+
+    @property
+    def half_opening(self) -> float:
+        """How far each finger stands from the centre (0 closed, 0.04 open)."""
+        q1, q2 = (self.data.qpos[i] for i in self.finger_qpos)
+        return float((q1 - q2) / 2)
+
+    def action(
+        self, target: np.ndarray, yaw: Orientation, grip: float, max_step: float = 0.05, max_turn: float = 0.4
+    ) -> Action:
+        """One OSC_POSE action toward ``target`` (grip-site position) pointing down at ``yaw``."""
+        delta = GAIN * (np.asarray(target, dtype=float) - self.pos)
+        norm = np.linalg.norm(delta)
+        if norm > max_step:
+            delta *= max_step / norm
+        turn = ROT_GAIN * rotation_error(as_matrix(yaw), self.mat)
+        angle = np.linalg.norm(turn)
+        if angle > max_turn:
+            turn *= max_turn / angle
+        out = np.zeros(7)
+        out[:3] = np.clip(delta / POS_SCALE, -1, 1)
+        out[3:6] = np.clip(turn / ROT_SCALE, -1, 1)
+        out[6] = grip
+        return out
+
+    def error(self, target: np.ndarray, yaw: Orientation) -> tuple[float, float]:
+        """Distance (m) and angle (rad) to a target pose."""
+        return (
+            float(np.linalg.norm(np.asarray(target) - self.pos)),
+            float(np.linalg.norm(rotation_error(as_matrix(yaw), self.mat))),
+        )
+
+
+def nearest_yaw(yaw: float, current: float, arm: Arm | None = None) -> float:
+    """``yaw + kπ`` (the same pinch) needing the smallest wrist turn that keeps the last joint
+    within its range (turning the yaw up turns the wrist joint down)."""
+    base = (yaw - current + np.pi / 2) % np.pi - np.pi / 2
+    turns = [base + k * np.pi for k in (-2, -1, 0, 1, 2)]
+    if arm is not None and arm.wrist_qpos >= 0:
+        q = float(arm.data.qpos[arm.wrist_qpos])
+        low, high = arm.wrist_range
+        inside = [t for t in turns if low + 0.15 < q - t < high - 0.15]
+        turns = inside or [max(turns, key=lambda t: min(q - t - low, high - q + t))]
+    return current + min(turns, key=abs)
+
+
+def move(
+    arm: Arm,
+    target: np.ndarray,
+    yaw: Orientation,
+    grip: float,
+    tol: float = 0.008,
+    max_step: float = 0.05,
+    max_steps: int = 60,
+    settle: bool = False,
+) -> Iterator[Action]:
+    """Actions until the grip site is within ``tol`` of ``target`` at ``yaw`` (and, with
+    ``settle``, has come to rest), it stalls against something, or ``max_steps`` pass."""
+    trail: list[np.ndarray] = []
+    angles: list[float] = []
+    for _ in range(max_steps):
+        dist, angle = arm.error(target, yaw)
+        pos = arm.pos
+        moving = bool(trail) and float(np.linalg.norm(pos - trail[-1])) > 0.002
+        if dist < tol and angle < 0.05 and not (settle and moving):
+            return
+        if len(trail) >= 6 and float(np.linalg.norm(pos - trail[-6])) < 0.002 and angles[-6] - angle < 0.01:
+            return  # stalled: blocked by contact (or at a pose it cannot reach)
+        trail.append(pos)
+        angles.append(angle)
+        yield arm.action(target, yaw, grip, max_step)
+
+
+def hold(arm: Arm, target: np.ndarray, yaw: Orientation, grip: float, steps: int) -> Iterator[Action]:
+    """Keep the pose for ``steps`` steps while the gripper does ``grip``."""
+    for _ in range(steps):
+        yield arm.action(target, yaw, grip, 0.02)
+
+
+def set_opening(
+    arm: Arm, half: float, target: np.ndarray, yaw: Orientation, max_steps: int = 20
+) -> Iterator[Action]:
+    """Bring the fingers to ``half`` opening (each finger's distance from the centre)."""
+    for _ in range(max_steps):
+        err = arm.half_opening - half
+        if abs(err) < 0.002:
+            return
+        yield arm.action(target, yaw, CLOSE if err > 0 else OPEN, 0.01)

@@ -1,0 +1,250 @@
+"""Demonstrations with known boundaries: plan a task, run the options in the real LIBERO env
+(the ``libero`` extra) from LIBERO's own init states or sampled ones, judge success with
+LIBERO's ``_check_success``, and write LIBERO-format HDF5 with the ground-truth segments."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from aas_plan.bddl.model import Scene
+from aas_plan.bddl.parser import load_bddl
+from aas_plan.libero_paths import libero_root
+from aas_plan.options.execute import Episode, execute
+from aas_plan.options.world import World
+from aas_plan.planning.planners import plan as make_plan
+from aas_plan.planning.result import NoPlan, Plan
+from aas_plan.segments.model import Segment, Segmentation
+from aas_plan.sim.demos import DemoRecord, write_demo_file
+
+SETTLE_STEPS = 10  # LIBERO's objects drop ~7 cm after a reset; let them land before recording
+CAMERAS = {"agentview": "agentview_rgb", "robot0_eye_in_hand": "eye_in_hand_rgb"}
+
+
+@dataclass
+class Rollout:
+    """One generated demonstration and how it went."""
+
+    index: int
+    init: str  # "libero:<i>" or "sampled:<seed>"
+    success: bool
+    episode: Episode
+    model_xml: str
+    obs: dict[str, list[np.ndarray]] = field(default_factory=dict)
+
+    def segmentation(self, plan: Plan, demo_id: str) -> Segmentation | None:
+        """The ground truth: each option's frames (the last one also holds the final frame)."""
+        if not self.episode.completed:
+            return None
+        T = len(self.episode.states)
+        runs = self.episode.options
+        segments = [
+            Segment(op=s.op, args=s.args, start=r.start, end=(r.end if i < len(runs) - 1 else T - 1))
+            for i, (s, r) in enumerate(zip(plan.steps, runs, strict=True))
+        ]
+        return Segmentation(demo=demo_id, T=T, segments=tuple(segments))
+
+
+def init_states(bddl: str | os.PathLike[str]) -> np.ndarray | None:
+    """LIBERO's benchmark init states for a shipped task (``init_files/<suite>/<task>.pruned_init``)."""
+    path = Path(bddl)
+    candidate = libero_root() / "init_files" / path.parent.name / f"{path.stem}.pruned_init.npz"
+    if not candidate.exists():
+        return None
+    with np.load(candidate, allow_pickle=False) as data:
+        return np.asarray(data["states"])
+
+
+def _env(bddl: str, images: bool) -> Any:
+    try:
+        from libero.libero.envs.env_wrapper import ControlEnv
+    except ImportError as err:
+        raise ImportError("generating demos needs the libero extra: pip install 'aas_plan[libero]'") from err
+    kwargs: dict[str, Any] = {"use_camera_obs": False, "has_offscreen_renderer": False, "has_renderer": False}
+    if images:
+        kwargs = {
+            "use_camera_obs": True,
+            "has_offscreen_renderer": True,
+            "has_renderer": False,
+            "camera_names": list(CAMERAS),
+            "camera_heights": 128,
+            "camera_widths": 128,
+        }
+    return ControlEnv(bddl_file_name=bddl, **kwargs)
+
+
+class _Recorder:
+    """Steps the env and keeps the camera images each step returns (``obs[t]`` follows ``actions[t]``)."""
+
+    def __init__(self, env: Any, images: bool) -> None:
+        self.env = env
+        self.obs: dict[str, list[np.ndarray]] = {name: [] for name in CAMERAS.values()} if images else {}
+
+    def __call__(self, action: np.ndarray) -> None:
+        out = self.env.step(action)
+        for camera, name in CAMERAS.items():
+            if name in self.obs:
+                self.obs[name].append(np.asarray(out[0][f"{camera}_image"], dtype=np.uint8))
+
+
+def rollouts(
+    bddl: str | os.PathLike[str],
+    n: int,
+    seed: int = 0,
+    init: Literal["libero", "sampled"] = "libero",
+    images: bool = False,
+    scene: Scene | None = None,
+    plan: Plan | None = None,
+) -> Iterator[Rollout]:
+    """Run the plan ``n`` times; rollout ``i`` starts from LIBERO's init state ``(seed + i) mod 50``
+    (or a reset with seed ``seed + i`` when the task has none or ``init="sampled"``)."""
+    path = os.fspath(bddl)
+    scene = scene or load_bddl(path)
+    if plan is None:
+        found = make_plan(scene)
+        if isinstance(found, NoPlan):
+            raise ValueError(f"{path}: no plan: {found.message}")
+        plan = found
+    states = init_states(path) if init == "libero" else None
+    env = _env(path, images)
+    try:
+        for i in range(n):
+            env.seed(seed + i)
+            env.reset()
+            label = f"sampled:{seed + i}"
+            if states is not None:
+                k = (seed + i) % len(states)
+                env.set_init_state(states[k])
+                label = f"libero:{k}"
+            for _ in range(SETTLE_STEPS):
+                env.step(np.zeros(7))
+            # rebuild from the saved XML with the state restored, as LIBERO's recorders do
+            xml = env.sim.model.get_xml()
+            flat = env.sim.get_state().flatten()
+            env.env.reset_from_xml_string(xml)
+            env.sim.set_state_from_flattened(flat)
+            env.sim.forward()
+            world = World(env.sim.model._model, env.sim.data._data, scene)
+            record = _Recorder(env, images)
+            episode = execute(world, record, plan, reserve_last=1)
+            episode.states.append(world.state())  # the final frame, after the last action
+            episode.actions.append(np.zeros(7))
+            if images:
+                record(np.zeros(7))  # the final frame's images
+            success = bool(env.env._check_success()) and episode.completed
+            yield Rollout(i, label, success, episode, xml, record.obs)
+    finally:
+        env.close()
+
+
+@dataclass(frozen=True)
+class GenerationReport:
+    """What ``generate`` wrote: the file, and per rollout whether it succeeded."""
+
+    path: Path | None
+    task: str
+    attempts: int
+    successes: int
+    failures: tuple[str, ...]
+
+    @property
+    def success_rate(self) -> float:
+        return self.successes / self.attempts if self.attempts else 0.0
+
+
+def generate(
+    bddl: str | os.PathLike[str],
+    n: int,
+    out: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    init: Literal["libero", "sampled"] = "libero",
+    images: bool = False,
+    keep_failures: bool = False,
+    progress: Callable[[Rollout], None] | None = None,
+) -> GenerationReport:
+    """Generate ``n`` rollouts of the task and write the successful ones (all with
+    ``keep_failures``) as LIBERO-format HDF5 with the ground-truth segmentation of each demo in
+    its ``segmentation`` attribute (JSON) and the hand-over frames in ``boundaries``."""
+    path = os.fspath(bddl)
+    scene = load_bddl(path)
+    found = make_plan(scene)
+    if isinstance(found, NoPlan):
+        raise ValueError(f"{path}: no plan: {found.message}")
+    records: list[DemoRecord] = []
+    failures: list[str] = []
+    successes = 0
+    for roll in rollouts(path, n, seed, init, images, scene, found):
+        if progress:
+            progress(roll)
+        successes += roll.success
+        if not roll.success:
+            why = [o.reason for o in roll.episode.options if not o.terminated] or ["goal not reached"]
+            failures.append(f"rollout {roll.index} ({roll.init}): {why[0]}")
+            if not keep_failures:
+                continue
+        demo_id = f"demo_{len(records)}"
+        truth = roll.segmentation(found, demo_id)
+        T = len(roll.episode.states)
+        attrs: dict[str, Any] = {
+            "success": roll.success,
+            "init": roll.init,
+            "boundaries": roll.episode.boundaries,
+            "options": [
+                {
+                    "step": o.step,
+                    "start": o.start,
+                    "end": o.end,
+                    "terminated": o.terminated,
+                    "reason": o.reason,
+                }
+                for o in roll.episode.options
+            ],
+        }
+        if truth is not None:
+            attrs["segmentation"] = truth.model_dump_json()
+        rewards = np.zeros(T)
+        rewards[-1] = float(roll.success)
+        records.append(
+            DemoRecord(
+                states=np.asarray(roll.episode.states),
+                actions=np.asarray(roll.episode.actions),
+                model_file=roll.model_xml,
+                rewards=rewards,
+                dones=rewards.astype(np.uint8),
+                obs={k: np.asarray(v) for k, v in roll.obs.items() if v},
+                attrs=attrs,
+            )
+        )
+    written = None
+    if out is not None:
+        problem_info = {
+            "problem_name": scene.problem,
+            "domain_name": scene.domain,
+            "language_instruction": scene.language,
+        }
+        env_args = {
+            "type": 1,
+            "env_name": scene.problem,
+            "problem_name": scene.problem,
+            "bddl_file": path,
+            "env_kwargs": {},
+        }
+        written = write_demo_file(
+            out,
+            records,
+            attrs={
+                "problem_info": problem_info,
+                "env_args": env_args,
+                "bddl_file_name": path,
+                "bddl_file_content": Path(path).read_text(encoding="utf-8"),
+                "plan": json.dumps([str(s) for s in found.steps]),
+                "generator": "aas_plan.options",
+            },
+        )
+    return GenerationReport(written, scene.task_name, n, successes, tuple(failures))

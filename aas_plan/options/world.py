@@ -1,0 +1,86 @@
+"""What a controller sees: the live MuJoCo model and data of a LIBERO scene, the arm, the scene's
+names, and the schema's facts evaluated on the current state (through `Replay`)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Fact, Problem, scene_problem
+from aas_plan.options.control import Arm
+from aas_plan.options.geometry import collision_geoms, geom_points, subtree
+from aas_plan.sim.replay import Replay
+from aas_plan.sim.verify import SchemaFacts
+
+
+class World:
+    """A scene bound to live MuJoCo data (the env's own), read by the option policies."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene) -> None:
+        self.model, self.data, self.scene = model, data, scene
+        self.arm = Arm(model, data)
+        self.replay = Replay(model, scene)
+        self.problem: Problem = scene_problem(scene)
+        self.facts = SchemaFacts(self.replay, self.problem)
+        #: Where the grip site starts (the reset posture): options that leave the arm in an
+        #: unusual posture return here, so OSC's null space brings the joints back too.
+        self.home = self.arm.pos
+
+    def state(self) -> np.ndarray:
+        """LIBERO's flattened state ``[time, qpos, qvel]`` of the live data."""
+        d = self.data
+        return np.concatenate([[d.time], d.qpos, d.qvel])
+
+    def holds(self, fact: Fact, precondition: bool = False) -> bool:
+        """Whether a schema fact holds now (``precondition``: the closed-world reading)."""
+        self.replay.set_state(self.state())
+        return self.facts.holds(fact, precondition)
+
+    def is_region(self, name: str) -> bool:
+        return name in self.scene.regions
+
+    def body(self, name: str) -> int:
+        """The root body ``<name>_main`` of an object or fixture."""
+        body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"{name}_main")
+        if body < 0:
+            raise KeyError(f"the scene has no object or fixture {name!r}")
+        return int(body)
+
+    def site(self, region: str) -> int:
+        site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, region)
+        if site < 0:
+            raise KeyError(f"the scene has no region {region!r}")
+        return int(site)
+
+    def bodies(self, name: str) -> set[int]:
+        """Every body of an entity (its subtree)."""
+        return subtree(self.model, self.body(name))
+
+    def geoms(self, name: str) -> np.ndarray:
+        """The colliding geoms of an entity."""
+        return collision_geoms(self.model, self.bodies(name))
+
+    def points(self, name: str) -> np.ndarray:
+        """World points spanning an entity's colliding geometry."""
+        return geom_points(self.model, self.data, self.geoms(name))
+
+    def joint(self, unit: str) -> int:
+        """The articulation joint behind a drawer region, a door or a knob (the first, if several)."""
+        joints = self.replay.joints(unit)
+        if not joints:
+            raise KeyError(f"{unit!r} has no articulation joint")
+        return joints[0]
+
+    def joint_q(self, joint: int) -> float:
+        return float(self.data.qpos[self.model.jnt_qposadr[joint]])
+
+    def joint_axis(self, joint: int) -> np.ndarray:
+        """The joint's axis in the world frame."""
+        body = self.model.jnt_bodyid[joint]
+        return np.asarray(self.data.xmat[body].reshape(3, 3) @ self.model.jnt_axis[joint])
+
+    def active_sign(self, joint: int) -> float:
+        """+1 if opening / switching on raises q (its range reaches further above 0), else -1."""
+        low, high = self.model.jnt_range[joint]
+        return 1.0 if abs(high) > abs(low) else -1.0

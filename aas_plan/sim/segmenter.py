@@ -1,0 +1,259 @@
+"""Stage II without a VLM: segment a demo from its replayed states alone.
+
+For each frame we evaluate, on the sim predicates, whether each plan step's termination
+literals hold (β) and whether the next step's preconditions hold, and how fast the grip site
+moves. Dynamic programming then places the K−1 boundaries, in plan order and within each
+operator's duration bounds, minimising
+
+    Σ_k  A·[β_k fails at its end] + B·[pre_{k+1} fails at its start]
+         + C·calm(boundary) + D·(frames β_k already held before the boundary)/20
+         + E·(1 − heading_{k+1}(boundary))
+
+where calm is low where the grip site slows or turns, and heading_{k+1} is how straight it then
+heads for what step k+1 acts on (a boundary comes where an option has reached its termination
+and the next option's motion begins). Stage III validation and confidence follow, as for any segmenter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Fact, scene_problem
+from aas_plan.planning.result import Plan
+from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.model import Schema
+from aas_plan.segments.confidence import with_confidence
+from aas_plan.segments.durations import DurationModel
+from aas_plan.segments.keyframes import jittered
+from aas_plan.segments.model import Segment, Segmentation
+from aas_plan.segments.segmenter import Rejection
+from aas_plan.segments.validate import validate
+from aas_plan.sim.demos import Demo
+from aas_plan.sim.replay import Replay
+from aas_plan.sim.verify import SchemaFacts, bind
+
+GRIP_SITE = "gripper0_grip_site"
+
+
+@dataclass(frozen=True)
+class StepCues:
+    """Per evaluated frame: β of each step, the preconditions of each step, the grip site."""
+
+    frames: np.ndarray  # (n,) the frames evaluated, increasing
+    beta: np.ndarray  # (K, n) bool
+    pre: np.ndarray  # (K, n) bool
+    where: np.ndarray  # (n, 3) grip-site position
+    focus: np.ndarray  # (K, n, 3) where each step acts: the object to pick, the place, the unit
+
+    def at(self, frames: Sequence[int]) -> StepCues:
+        """The cues on a subset of the evaluated frames (keyframes, jittered or not)."""
+        index = {int(f): i for i, f in enumerate(self.frames)}
+        missing = [f for f in frames if int(f) not in index]
+        if missing:
+            raise ValueError(f"frames {missing[:5]} were not evaluated")
+        rows = np.array(sorted({index[int(f)] for f in frames}), dtype=int)
+        return StepCues(
+            self.frames[rows], self.beta[:, rows], self.pre[:, rows], self.where[rows], self.focus[:, rows]
+        )
+
+    def speed(self) -> np.ndarray:
+        """The grip site's speed (m per frame) leaving each evaluated frame."""
+        out = np.zeros(len(self.frames))
+        if len(self.frames) > 1:
+            gaps = np.maximum(np.diff(self.frames), 1)
+            out[:-1] = np.linalg.norm(np.diff(self.where, axis=0), axis=1) / gaps
+            out[-1] = out[-2]
+        return out
+
+    def heading(self, span: int = 4, min_move: float = 0.01) -> np.ndarray:
+        """(K, n): how straight the grip site heads for each step's focus over the next ``span``
+        evaluated frames (cosine of the horizontal motion and the direction to the focus; 0 when
+        it hardly moves sideways). A step's own motion starts where this rises."""
+        n = len(self.frames)
+        out = np.zeros((len(self.focus), n))
+        for i in range(n - 1):
+            j = min(i + span, n - 1)
+            move = (self.where[j] - self.where[i])[:2]
+            if float(np.linalg.norm(move)) < min_move:
+                continue
+            to = self.focus[:, i, :2] - self.where[i, :2]
+            norms = np.linalg.norm(to, axis=1) * np.linalg.norm(move)
+            out[:, i] = np.where(norms > 1e-9, to @ move / np.maximum(norms, 1e-9), 0.0)
+        return out
+
+    def turn(self, span: int = 3) -> np.ndarray:
+        """0 where the grip site keeps its heading through a frame, 1 where it reverses."""
+        out = np.full(len(self.frames), 0.5)
+        for i in range(span, len(self.frames) - span):
+            before, after = self.where[i] - self.where[i - span], self.where[i + span] - self.where[i]
+            norm = float(np.linalg.norm(before) * np.linalg.norm(after))
+            if norm > 1e-10:
+                out[i] = (1.0 - float(before @ after) / norm) / 2
+        return out
+
+
+def step_cues(
+    demo: Demo,
+    scene: Scene,
+    plan: Plan,
+    frames: Sequence[int] | None = None,
+    replay: Replay | None = None,
+    schema: Schema = LIBERO_SCHEMA,
+) -> StepCues:
+    """Evaluate every step's termination and preconditions, and where the grip site is, on ``frames``."""
+    replay = replay or Replay.from_demo(demo, scene)
+    problem = scene_problem(scene)
+    facts = SchemaFacts(replay, problem)
+    static = {p.name for p in schema.predicates if p.static}
+    chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
+    checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
+    for step in plan.steps:
+        op = schema.operator(step.op)
+        binding = bind(op, step.args, problem, static)
+        term = [((x.predicate, *(binding[a] for a in x.args)), x.positive) for x in op.termination]
+        pre = [
+            ((x.predicate, *(binding[a] for a in x.args)), x.positive)
+            for x in op.pre
+            if x.predicate not in static
+        ]
+        checks.append((term, pre))
+    site = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_SITE, GRIP_SITE)
+    beta = np.zeros((len(checks), len(chosen)), dtype=bool)
+    pre_ok = np.zeros_like(beta)
+    where = np.zeros((len(chosen), 3))
+    focus = np.zeros((len(checks), len(chosen), 3))
+    spots = [_focus(replay, step.op, step.args) for step in plan.steps]
+    for i, state in enumerate(demo.states_at(chosen.tolist())):
+        replay.set_state(state)
+        if site >= 0:
+            where[i] = replay.data.site_xpos[site]
+        for k, (kind, index) in enumerate(spots):
+            focus[k, i] = replay.data.site_xpos[index] if kind == "site" else replay.data.xpos[index]
+        for k, (term, pre) in enumerate(checks):
+            beta[k, i] = all(facts.holds(f) == v for f, v in term)
+            pre_ok[k, i] = all(facts.holds(f, precondition=True) == v for f, v in pre)
+    return StepCues(chosen, beta, pre_ok, where, focus)
+
+
+def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
+    """Where a step acts, as ("site" | "body", id): the object a pick takes, the place a place
+    puts it, the unit an open/close/turn works."""
+    name = args[1] if op.startswith("place") and len(args) > 1 else args[0]
+    model = replay.model
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+    if site >= 0:
+        return "site", int(site)
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{name}_main")
+    return "body", max(int(body), 0)
+
+
+@dataclass
+class StateSegmenter:
+    """Segment a replayable demo (`aas_plan.sim.Demo`) into the plan's steps from its states.
+
+    ``frames`` restricts the segmenter to keyframes (all frames when None); ``jitter_runs`` extra
+    runs on keyframes moved by up to ``jitter`` frames give each segment's jitter agreement,
+    which Stage III blends into its confidence."""
+
+    durations: DurationModel | None = None
+    frames: Sequence[int] | None = None
+    jitter: int = 2
+    jitter_runs: int = 2
+    miss_beta: float = 10.0  # A
+    miss_pre: float = 3.0  # B
+    pause: float = 0.5  # C
+    late: float = 2.0  # D
+    approach: float = 2.0  # E: the next step's motion should start at the boundary
+    heading_span: int = 3
+    min_move: float = 0.005
+    v_ref: float = 0.01
+
+    def cut(self, cues: StepCues, plan: Plan, T: int, task: str | None = None) -> list[int]:
+        """The start frame of each step (the first is 0), by dynamic programming over the cues."""
+        durations = self.durations or DurationModel.from_schema()
+        f, K, n = cues.frames.astype(int), len(plan.steps), len(cues.frames)
+        if n < K:
+            raise ValueError(f"{n} evaluated frames cannot hold {K} steps")
+        # how long (frames) β has held, up to each evaluated frame
+        held = np.zeros((K, n))
+        for i in range(1, n):
+            held[:, i] = np.where(cues.beta[:, i], held[:, i - 1] + (f[i] - f[i - 1]), 0.0)
+        held[:, 0] = cues.beta[:, 0]
+        calm = np.minimum(cues.speed() / self.v_ref, 3.0) / 3.0 + (1.0 - cues.turn())  # low: boundary-like
+        heading = cues.heading(self.heading_span, self.min_move)
+        ends = np.append(f[1:], T)  # a step ending at evaluated frame j covers up to ends[j] - 1
+        starts = f.copy()
+        starts[0] = 0
+        best = np.full((K, n), np.inf)
+        back = np.zeros((K, n), dtype=int)
+        for k in range(K):
+            bounds = durations.bounds(plan.steps[k].op, task)
+            last = k == K - 1
+            js = [n - 1] if last else range(k, n - 1)
+            for j in js:
+                # β is judged on the frame after the step, where the next one takes over
+                end_cost = self.miss_beta * (not cues.beta[k, j if last else j + 1])
+                if not last:
+                    end_cost += self.pause * calm[j] + self.late * held[k, j + 1] / 20.0
+                    end_cost += self.miss_pre * (not cues.pre[k + 1, j + 1])
+                    end_cost += self.approach * (1.0 - max(0.0, float(heading[k + 1, j + 1])))
+                # step k starts at evaluated frame i (the first step at frame 0)
+                first = np.array([0]) if k == 0 else np.arange(1, j + 1)
+                prev = np.zeros(1) if k == 0 else best[k - 1, first - 1]
+                length = ends[j] - starts[first]
+                over = np.maximum(bounds.min_frames - length, 0) + np.maximum(length - bounds.max_frames, 0)
+                cost = prev + end_cost + np.where(over > 0, 5.0 + over / 10.0, 0.0)
+                m = int(np.argmin(cost))
+                if cost[m] < best[k, j]:
+                    best[k, j], back[k, j] = cost[m], int(first[m])
+        out = [0] * K
+        j = n - 1
+        for k in range(K - 1, -1, -1):
+            i = int(back[k, j])
+            out[k] = 0 if k == 0 else int(f[i])
+            j = i - 1
+        return out
+
+    def _run(self, cues: StepCues, demo: Demo, scene: Scene, plan: Plan) -> Segmentation | Rejection:
+        """One segmentation on the given cues, each segment scored by how well its β and
+        preconditions hold at its ends."""
+        starts = self.cut(cues, plan, demo.T, scene.task_name)
+        ends = [*(s - 1 for s in starts[1:]), demo.T - 1]
+        segments = []
+        for k, (step, s, e) in enumerate(zip(plan.steps, starts, ends, strict=True)):
+            if e < s:
+                return Rejection(demo.demo_id, (f"step {k} {step} gets no frames",))
+            after = e + 1 if k < len(plan.steps) - 1 else e  # β is judged where the next step begins
+            i_end = int(np.searchsorted(cues.frames, after, side="right")) - 1
+            i_start = int(np.searchsorted(cues.frames, s, side="right")) - 1
+            score = (bool(cues.beta[k, i_end]) + bool(cues.pre[k, i_start])) / 2
+            segments.append(Segment(op=step.op, args=step.args, start=s, end=e, confidence=score))
+        return Segmentation(demo=demo.demo_id, T=demo.T, segments=tuple(segments))
+
+    def segment(
+        self, demo: Demo, scene: Scene, plan: Plan, replay: Replay | None = None, cues: StepCues | None = None
+    ) -> Segmentation | Rejection:
+        """A validated segmentation with calibrated confidences, or the reasons it was rejected."""
+        if not plan.steps:
+            return Rejection(demo.demo_id, ("the plan is empty: nothing to segment",))
+        durations = self.durations or DurationModel.from_schema()
+        cues = cues or step_cues(demo, scene, plan, None, replay)
+        main = cues.at(self.frames) if self.frames is not None else cues
+        result = self._run(main, demo, scene, plan)
+        if isinstance(result, Rejection):
+            return result
+        report = validate(result, plan, durations, task=scene.task_name)
+        if not report.accepted:
+            return Rejection(demo.demo_id, tuple(c.detail for c in report.failures))
+        runs = []
+        for seed in range(self.jitter_runs if self.jitter else 0):
+            moved = jittered([int(x) for x in main.frames], self.jitter, demo.T, seed=seed + 1)
+            run = self._run(cues.at(moved), demo, scene, plan)
+            if isinstance(run, Segmentation):
+                runs.append(run)
+        return with_confidence(result, jittered=runs, durations=durations, task=scene.task_name)

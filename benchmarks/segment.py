@@ -1,0 +1,97 @@
+"""The state segmenter on generated demos against their ground truth, with the paper's metrics,
+and its throughput.
+
+    python benchmarks/segment.py DIR_OR_FILES... [--jitter 2]
+
+DIR holds HDF5 files written by ``aas-plan generate`` (or benchmarks/generate.py --out DIR).
+Prints JSON: demos, segmentation success (accepted and SeqAcc 1), mean SeqAcc / EditSim /
+Cnt/Ord / IoU_idx / MAE, Stability@Jitter (keyframes moved by up to ±jitter frames), and frames
+segmented per second (replay and predicate evaluation included).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("paths", nargs="+")
+    parser.add_argument("--jitter", type=int, default=2)
+    args = parser.parse_args()
+    warnings.simplefilter("ignore")
+    from aas_plan import parse_bddl, plan
+    from aas_plan.planning.result import Plan
+    from aas_plan.segments import compare, mean_metrics
+    from aas_plan.segments.keyframes import jittered
+    from aas_plan.segments.metrics import stability_at_jitter
+    from aas_plan.segments.model import Segmentation
+    from aas_plan.sim import DemoFile, Replay
+    from aas_plan.sim.segmenter import StateSegmenter, step_cues
+
+    files = [
+        p for x in args.paths for p in (sorted(Path(x).glob("*.hdf5")) if Path(x).is_dir() else [Path(x)])
+    ]
+    pairs, stabilities, per_task, rejected = [], [], {}, []
+    frames = 0
+    seconds = 0.0
+    segmenter = StateSegmenter(jitter=args.jitter)
+    for path in files:
+        with DemoFile(path) as demos:
+            if not len(demos):
+                continue
+            scene = parse_bddl(demos.attrs["bddl_file_content"], str(demos.attrs["bddl_file_name"]))
+            found = plan(scene)
+            assert isinstance(found, Plan)
+            ok = 0
+            for demo in demos:
+                gold = Segmentation.model_validate_json(demo.attrs["segmentation"])
+                start = time.perf_counter()
+                replay = Replay.from_demo(demo, scene)
+                cues = step_cues(demo, scene, found, None, replay)
+                result = segmenter.segment(demo, scene, found, cues=cues)
+                seconds += time.perf_counter() - start
+                frames += demo.T
+                if not isinstance(result, Segmentation):
+                    rejected.append(f"{path.stem}/{demo.demo_id}: {result}")
+                    continue
+                metrics = compare(result, gold)
+                pairs.append(metrics)
+                ok += metrics.seq_acc == 1.0
+                # Stability@Jitter: keyframes every other frame, at jitter 0 and ±jitter
+                base = list(range(0, demo.T, 2))
+                ref = StateSegmenter(frames=base, jitter=0).segment(demo, scene, found, cues=cues)
+                runs = [
+                    StateSegmenter(frames=jittered(base, args.jitter, demo.T, seed=s), jitter=0).segment(
+                        demo, scene, found, cues=cues
+                    )
+                    for s in (1, 2, 3)
+                ]
+                runs = [r for r in runs if isinstance(r, Segmentation)]
+                if isinstance(ref, Segmentation) and runs:
+                    stabilities.append(stability_at_jitter(ref, runs))
+            per_task[path.stem] = {"demos": len(demos), "accepted_in_order": ok}
+    total = sum(t["demos"] for t in per_task.values())
+    accepted = sum(t["accepted_in_order"] for t in per_task.values())
+    out = {
+        "demos": total,
+        "segmentation_success": round(accepted / total, 4) if total else 0.0,
+        "metrics": {k: round(v, 4) for k, v in mean_metrics(pairs).items()} if pairs else {},
+        "stability_at_jitter": round(sum(stabilities) / len(stabilities), 4) if stabilities else None,
+        "frames_per_second": round(frames / seconds, 1) if seconds else 0.0,
+        "rejected": rejected[:20],
+        "per_task": per_task,
+    }
+    json.dump(out, sys.stdout, indent=2)
+    print()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,236 @@
+"""Executable options in real LIBERO scenes: generated demos succeed by LIBERO's own check, replay
+in LIBERO, carry their ground-truth segmentation, pass verification; the state segmenter finds
+their boundaries; the grasp planner on synthetic height maps."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aas_plan import BDDLWarning, load_bddl, plan
+from aas_plan.bddl.model import Scene
+from aas_plan.options.generate import GenerationReport
+from aas_plan.options.geometry import HeightMap, plan_grasp
+from aas_plan.planning.result import Plan
+from aas_plan.segments import compare, validate
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim import DemoFile
+from aas_plan.sim.verify import verify
+
+Generated = dict[str, tuple[Path, GenerationReport]]
+
+
+def _scene_plan(path: Path) -> tuple[Scene, Plan]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BDDLWarning)
+        scene = load_bddl(path)
+    found = plan(scene)
+    assert isinstance(found, Plan)
+    return scene, found
+
+
+@pytest.fixture(scope="session")
+def generated(tmp_path_factory: pytest.TempPathFactory, libero_task: Callable[[str, str], Path]) -> Generated:
+    """Two demos of "put the bowl on the plate" and one of "open the middle drawer", generated once."""
+    from aas_plan.options.generate import generate
+
+    out = tmp_path_factory.mktemp("generated")
+    files = {
+        "bowl": libero_task("libero_goal", "put_the_bowl_on_the_plate"),
+        "drawer": libero_task("libero_goal", "open_the_middle_drawer"),
+    }
+    reports: Generated = {}
+    for key, bddl in files.items():
+        n = 2 if key == "bowl" else 1
+        reports[key] = (bddl, generate(bddl, n, out / f"{key}.hdf5", seed=0))
+    return reports
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_generated_demos_succeed_and_carry_their_segmentation(
+    generated: Generated,
+) -> None:
+    for key, (bddl, report) in generated.items():
+        assert report.successes == report.attempts, (key, report.failures)
+        scene, found = _scene_plan(bddl)
+        assert report.path is not None
+        with DemoFile(report.path) as demos:
+            assert len(demos) == report.attempts
+            assert demos.attrs["bddl_file_content"] == bddl.read_text()
+            for demo in demos:
+                truth = Segmentation.model_validate_json(demo.attrs["segmentation"])
+                assert truth.T == demo.T
+                assert [s.start for s in truth.segments[1:]] == list(demo.attrs["boundaries"])
+                assert validate(truth, found, task=scene.task_name).accepted
+                # the options' pre- and postconditions hold at the recorded boundaries
+                assert verify(demo, truth, scene).passed, verify(demo, truth, scene).table()
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_generated_demo_replays_in_libero(generated: Generated) -> None:
+    """Rebuilt from its model XML and driven by its recorded actions, LIBERO reproduces the states
+    (LIBERO's create_dataset warns past 0.01) and its own success check passes at the end."""
+    from libero.libero.envs.env_wrapper import ControlEnv
+
+    bddl, report = generated["bowl"]
+    env = ControlEnv(
+        bddl_file_name=str(bddl), use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
+    )
+    try:
+        assert report.path is not None
+        with DemoFile(report.path) as demos:
+            demo = demos["demo_0"]
+            states = demo.states_at(list(range(demo.T)))
+            actions = np.asarray(demo.dataset("actions"))
+            env.reset()
+            env.env.reset_from_xml_string(demo.model_xml)
+            env.sim.set_state_from_flattened(states[0])
+            env.sim.forward()
+            worst = 0.0
+            for t in range(demo.T - 1):
+                env.step(actions[t])
+                worst = max(worst, float(np.abs(env.sim.get_state().flatten()[1:] - states[t + 1][1:]).max()))
+            assert worst < 0.01
+            env.sim.set_state_from_flattened(states[-1])
+            env.sim.forward()
+            assert env.env._check_success()
+    finally:
+        env.close()
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_state_segmenter_finds_the_boundaries(generated: Generated) -> None:
+    from aas_plan.sim.segmenter import StateSegmenter
+
+    bddl, report = generated["bowl"]
+    scene, found = _scene_plan(bddl)
+    assert report.path is not None
+    with DemoFile(report.path) as demos:
+        for demo in demos:
+            truth = Segmentation.model_validate_json(demo.attrs["segmentation"])
+            predicted = StateSegmenter().segment(demo, scene, found)
+            assert isinstance(predicted, Segmentation), predicted
+            metrics = compare(predicted, truth)
+            assert metrics.seq_acc == 1.0
+            assert metrics.iou >= 0.8, (predicted, truth)
+            assert all(0.0 <= s.confidence <= 1.0 for s in predicted.segments)
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_cli_segment_json(generated: Generated, capsys: pytest.CaptureFixture[str]) -> None:
+    from aas_plan.cli import main
+
+    _, report = generated["drawer"]
+    assert main(["segment", str(report.path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["segments"][0]["op"] == "open"
+    assert out["segments"][-1]["end"] == out["T"] - 1
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_cli_generate_writes_a_file(tmp_path: Path, libero_task: Callable[[str, str], Path]) -> None:
+    from aas_plan.cli import main
+
+    out = tmp_path / "stove.hdf5"
+    code = main(["generate", str(libero_task("libero_goal", "turn_on_the_stove")), "-n", "1", "-o", str(out)])
+    with DemoFile(out) as demos:
+        assert code == (0 if len(demos) else 1)
+        for demo in demos:
+            assert json.loads(demo.attrs["segmentation"])["segments"][0]["op"] == "turn_on"
+
+
+def _box_map(lo: tuple[float, float], hi: tuple[float, float], top: float) -> HeightMap:
+    xs = np.arange(-0.15, 0.1501, 0.004)
+    ys = np.arange(-0.15, 0.1501, 0.004)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    inside = (gx >= lo[0]) & (gx <= hi[0]) & (gy >= lo[1]) & (gy <= hi[1])
+    return HeightMap(xs, ys, np.where(inside, top, 0.0), inside)
+
+
+@pytest.mark.parametrize("size", [(0.08, 0.04), (0.04, 0.08)])
+def test_grasp_closes_across_the_narrow_side(size: tuple[float, float]) -> None:
+    hx, hy = size[0] / 2, size[1] / 2
+    grasp = plan_grasp(_box_map((-hx, -hy), (hx, hy), 0.05), np.zeros(3), floor=0.0)
+    closing = np.array([np.cos(grasp.yaw), np.sin(grasp.yaw)])
+    narrow = np.array([1.0, 0.0]) if size[0] < size[1] else np.array([0.0, 1.0])
+    assert abs(closing @ narrow) > 0.95
+    assert np.linalg.norm(grasp.pos[:2]) < 0.01  # at the centre of mass
+    assert 0.0 < grasp.pos[2] < 0.05
+
+
+def test_grasp_refuses_what_no_pinch_fits() -> None:
+    """A solid disc 20 cm across has no edge or corner the fingers can close on (a box that
+    size still has corners, which the planner rightly pinches)."""
+    xs = np.arange(-0.15, 0.1501, 0.004)
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    inside = gx**2 + gy**2 <= 0.1**2
+    disc = HeightMap(xs, xs, np.where(inside, 0.05, 0.0), inside)
+    with pytest.raises(ValueError, match="no top-down pinch"):
+        plan_grasp(disc, np.zeros(3), floor=0.0)
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_state_segmenter_is_less_confident_with_the_wrong_plan(generated: Generated) -> None:
+    """The drawer demo segmented as "open the top drawer" (the wrong drawer): β never holds, so
+    the model score, and the confidence, drop."""
+    from aas_plan.planning.result import Step
+    from aas_plan.sim.segmenter import StateSegmenter
+
+    bddl, report = generated["drawer"]
+    scene, right = _scene_plan(bddl)
+    wrong_unit = right.steps[0].args[0].replace("middle", "top")
+    wrong = right.model_copy(
+        update={"steps": (Step(op="open", args=(wrong_unit,), text="open the top drawer"),)}
+    )
+    assert report.path is not None
+    with DemoFile(report.path) as demos:
+        demo = demos["demo_0"]
+        good = StateSegmenter().segment(demo, scene, right)
+        bad = StateSegmenter().segment(demo, scene, wrong)
+    assert isinstance(good, Segmentation) and isinstance(bad, Segmentation)
+    assert bad.segments[0].confidence < good.segments[0].confidence - 0.2
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_generate_records_camera_images(tmp_path: Path, libero_task: Callable[[str, str], Path]) -> None:
+    """Agentview and wrist images rendered without a GPU through OSMesa (in a subprocess: MuJoCo
+    picks its GL backend when it is first imported)."""
+    out = tmp_path / "images.hdf5"
+    task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
+    env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+    command = [
+        sys.executable,
+        "-m",
+        "aas_plan.cli",
+        "generate",
+        str(task),
+        "-n",
+        "1",
+        "-o",
+        str(out),
+        "--images",
+    ]
+    proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    with DemoFile(out) as demos:
+        demo = demos["demo_0"]
+        for name in ("agentview_rgb", "eye_in_hand_rgb"):
+            frames = np.asarray(demo.dataset(f"obs/{name}"))
+            assert frames.shape == (demo.T, 128, 128, 3)
+            assert frames.std() > 10  # a picture, not a blank buffer
+            assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 1  # the arm moved
