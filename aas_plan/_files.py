@@ -7,6 +7,14 @@ import tempfile
 from pathlib import Path
 
 
+def default_mode() -> int:
+    """The permissions a plainly created file gets here (0o666 less the umask): temp files are
+    created 0o600, and a renamed temp file should not keep that."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` to ``path`` so that readers see the old file or the new one, never half."""
     target = Path(path)
@@ -17,6 +25,7 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, default_mode())
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -52,7 +52,7 @@ def main() -> None:
             assert isinstance(found, Plan)
             ok = 0
             for demo in demos:
-                gold = Segmentation.model_validate_json(demo.attrs["segmentation"])
+                gold = Segmentation.from_data(demo.attrs["segmentation"], f"{path}:{demo.demo_id}")
                 start = time.perf_counter()
                 replay = Replay.from_demo(demo, scene)
                 cues = step_cues(demo, scene, found, None, replay)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aas_plan import BDDLWarning, load_bddl, plan
+from aas_plan import LIBERO_SCHEMA, BDDLWarning, load_bddl, plan
 from aas_plan.bddl.model import Scene
 from aas_plan.options.generate import GenerationReport
 from aas_plan.options.geometry import HeightMap, plan_grasp
@@ -67,12 +67,19 @@ def test_generated_demos_succeed_and_carry_their_segmentation(
             assert len(demos) == report.attempts
             assert demos.attrs["bddl_file_content"] == bddl.read_text()
             for demo in demos:
-                truth = Segmentation.model_validate_json(demo.attrs["segmentation"])
+                truth = Segmentation.from_data(demo.attrs["segmentation"])
                 assert truth.T == demo.T
                 assert [s.start for s in truth.segments[1:]] == list(demo.attrs["boundaries"])
                 assert validate(truth, found, task=scene.task_name).accepted
-                # the options' pre- and postconditions hold at the recorded boundaries
-                assert verify(demo, truth, scene).passed, verify(demo, truth, scene).table()
+                # every effect holds where its option ends and the goal at the last frame. Of the
+                # preconditions only a pick's at(o, l) may fail: LIBERO's own init states leave the
+                # object outside its BDDL init region in many cases (LIBERO's On agrees: e.g. 29 of
+                # the 50 states of "put the bowl on the plate"), which verification rightly reports.
+                checked = verify(demo, truth, scene)
+                assert all(c.passed for seg in checked.segments for c in seg.post), checked.table()
+                assert all(g.passed for g in checked.goal), checked.table()
+                failing = [c.atom for seg in checked.segments for c in seg.pre if not c.passed]
+                assert all(atom.startswith("at(") for atom in failing), checked.table()
 
 
 @pytest.mark.libero
@@ -118,7 +125,7 @@ def test_state_segmenter_finds_the_boundaries(generated: Generated) -> None:
     assert report.path is not None
     with DemoFile(report.path) as demos:
         for demo in demos:
-            truth = Segmentation.model_validate_json(demo.attrs["segmentation"])
+            truth = Segmentation.from_data(demo.attrs["segmentation"])
             predicted = StateSegmenter().segment(demo, scene, found)
             assert isinstance(predicted, Segmentation), predicted
             metrics = compare(predicted, truth)
@@ -149,7 +156,7 @@ def test_cli_generate_writes_a_file(tmp_path: Path, libero_task: Callable[[str, 
     with DemoFile(out) as demos:
         assert code == (0 if len(demos) else 1)
         for demo in demos:
-            assert json.loads(demo.attrs["segmentation"])["segments"][0]["op"] == "turn_on"
+            assert demo.attrs["segmentation"]["segments"][0]["op"] == "turn_on"
 
 
 def _box_map(lo: tuple[float, float], hi: tuple[float, float], top: float) -> HeightMap:
@@ -234,3 +241,50 @@ def test_generate_records_camera_images(tmp_path: Path, libero_task: Callable[[s
             assert frames.shape == (demo.T, 128, 128, 3)
             assert frames.std() > 10  # a picture, not a blank buffer
             assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 1  # the arm moved
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_close_swings_the_microwave_door_shut(libero_task: Callable[[str, str], Path]) -> None:
+    """KITCHEN_SCENE6 starts with the microwave open (q ≈ -1.6 rad); the close option pushes the
+    door round its hinge until LIBERO's Close holds, and leaves the gripper clear."""
+    from aas_plan.options.generate import init_states
+    from aas_plan.options.policies import POLICIES
+    from aas_plan.options.world import World
+    from aas_plan.sim.libero_env import recording_env
+
+    bddl = libero_task("libero_10", "KITCHEN_SCENE6")
+    scene, _ = _scene_plan(bddl)
+    states = init_states(bddl)
+    assert states is not None
+    env, _ = recording_env(bddl, 0)
+    try:
+        env.set_init_state(states[0])
+        for _ in range(10):
+            env.step(np.zeros(7))
+        world = World(env.sim.model._model, env.sim.data._data, scene)
+        joint = world.joint("microwave_1")
+        assert world.joint_q(joint) < -1.3 and not world.holds(("closed", "microwave_1"))
+        frames = 0
+        for action in POLICIES["close"](world, "microwave_1"):
+            env.step(action)
+            frames += 1
+        assert world.holds(("closed", "microwave_1")) and world.arm_clear()
+        assert frames <= LIBERO_SCHEMA.operator("close").duration.max_frames
+    finally:
+        env.close()
+
+
+def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
+    """Atomic writes go through a 0o600 temp file; the file left behind has the mode a plain
+    write would give it (0o666 less the umask), so others can read generated data."""
+    from aas_plan._files import default_mode, write_text_atomic
+    from aas_plan.sim import DemoRecord, write_demo_file
+
+    text = write_text_atomic(tmp_path / "a.json", "{}")
+    demo = write_demo_file(
+        tmp_path / "d.hdf5",
+        [DemoRecord(states=np.zeros((2, 3)), actions=np.zeros((2, 7)), model_file="<mujoco/>")],
+    )
+    for path in (text, demo):
+        assert path.stat().st_mode & 0o777 == default_mode()

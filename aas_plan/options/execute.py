@@ -54,8 +54,9 @@ def termination(w: World, op: Operator, binding: dict[str, str]) -> list[tuple[F
     return [((lit.predicate, *(binding[a] for a in lit.args)), lit.positive) for lit in op.termination]
 
 
-def _done(w: World, checks: Sequence[tuple[Fact, bool]]) -> bool:
-    return all(w.holds(fact) == value for fact, value in checks)
+def _done(w: World, checks: Sequence[tuple[Fact, bool]], lets_go: bool) -> bool:
+    """β: the termination literals hold, and an option that lets go has left the arm clear."""
+    return all(w.holds(fact) == value for fact, value in checks) and (not lets_go or w.arm_clear())
 
 
 def execute(
@@ -83,6 +84,7 @@ def execute(
         op = schema.operator(step.op)
         binding = bind(op, step.args, w.problem, static)
         checks = termination(w, op, binding)
+        lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
         start = len(episode.actions)
         limit = op.duration.max_frames - (reserve_last if index == len(plan.steps) - 1 else 0)
         reason = ""
@@ -94,10 +96,10 @@ def execute(
                 act(action)
         except (ValueError, KeyError) as err:
             reason = str(err)
-        done = _done(w, checks)
+        done = _done(w, checks, lets_go)
         while not done and not reason and len(episode.actions) - start < limit:
             act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))
-            done = _done(w, checks)
+            done = _done(w, checks, lets_go)
         if not done and not reason:
             failing = [
                 f"{'' if v else 'not '}{f[0]}({', '.join(f[1:])})" for f, v in checks if w.holds(f) != v

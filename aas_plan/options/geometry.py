@@ -148,15 +148,15 @@ def plan_grasp(
         raise ValueError("nothing of the object is visible from above")
     candidates = cells[own]
     s = np.arange(-half_open + 0.008, half_open - 0.007, 0.003)  # between the fingers
-    # under a finger, with a margin of a height-map cell on both sides
-    # sampled no coarser than the height map, so nothing thin slips between the samples
+    # under a finger, with a margin on both sides, sampled no coarser than the height map so
+    # that nothing thin slips between the samples
     f = np.arange(half_open - clearance, half_open + FINGER_DEPTH + clearance + 1e-9, SAMPLE)
     w = np.arange(-FINGER_WIDTH - clearance, FINGER_WIDTH + clearance + 1e-9, SAMPLE)
-    hand = np.array(
+    hand = np.array(  # dense enough that a thin wall (a drawer side) is not missed
         [
             [a, b]
-            for a in np.linspace(-HAND_HALF_LENGTH, HAND_HALF_LENGTH, 11)
-            for b in (-HAND_HALF_WIDTH, 0, HAND_HALF_WIDTH)
+            for a in np.arange(-HAND_HALF_LENGTH, HAND_HALF_LENGTH + 1e-9, SAMPLE)
+            for b in np.arange(-HAND_HALF_WIDTH, HAND_HALF_WIDTH + 1e-9, SAMPLE)
         ]
     )
     best: tuple[float, Grasp] | None = None

@@ -4,14 +4,21 @@ never hard-coded coordinates."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Generator, Iterator
-
 import logging
+from collections.abc import Callable, Generator, Iterator
 
 import numpy as np
 
 from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_yaw, rotation_error, set_opening
-from aas_plan.options.geometry import CLEARANCE, collision_geoms, geom_points, height_map, plan_grasp, subtree
+from aas_plan.options.geometry import (
+    CLEARANCE,
+    HAND_ABOVE_SITE,
+    collision_geoms,
+    geom_points,
+    height_map,
+    plan_grasp,
+    subtree,
+)
 from aas_plan.options.world import World
 
 Policy = Callable[..., Iterator[Action]]
@@ -46,6 +53,21 @@ def _pinch(
     yaw = nearest_yaw(grasp.yaw, arm.yaw, arm)
     log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
+    # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
+    start = arm.pos
+    way = height_map(
+        m,
+        d,
+        np.minimum(start[:2], above[:2]) - 0.1,
+        np.maximum(start[:2], above[:2]) + 0.1,
+        [],
+        arm.bodies,
+        step=0.008,
+    )
+    travel = float(np.max(way.height)) - HAND_ABOVE_SITE + 0.02 if np.isfinite(way.height).any() else 0.0
+    if travel > above[2]:  # go over at that height, then straight down
+        yield from _rise_to(w, travel, yaw, OPEN)
+        yield from move(arm, np.array([*above[:2], travel]), yaw, OPEN, tol=0.015)
     yield from _rise_to(w, above[2], yaw, OPEN)
     yield from move(arm, above, yaw, OPEN, tol=0.006, settle=True)
     grip = OPEN
@@ -102,7 +124,13 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     ignore = arm.bodies | w.bodies(obj)
     hmap = height_map(m, d, box[0] - reach, box[1] + reach, [], ignore)
     support = np.array([hmap.at(foot + c).max() for c in candidates])
-    score = support + 0.3 * np.linalg.norm(candidates - box.mean(0), axis=1)
+    # the lowest free spot; among equals, the centre, unless the object takes more than half the
+    # region: then an end of it (nearest where the object comes from), leaving room for another
+    size = np.ptp(pts[:, :2], axis=0)
+    crowded = bool(np.any(size > (box[1] - box[0]) / 2))
+    from_centre = np.linalg.norm(candidates - box.mean(0), axis=1)
+    from_origin = np.linalg.norm(candidates - origin[:2], axis=1)
+    score = support + (0.1 * from_origin - 0.3 * from_centre if crowded else 0.3 * from_centre)
     best = int(np.argmin(score))
     grip_xy = candidates[best] - (origin[:2] - grip[:2])
     release_z = support[best] + DROP - bottom
@@ -155,12 +183,17 @@ def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
 
 
 def _facing(out: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """The grip site's frame pointing along ``-out`` (at a front) with the fingers closing
-    vertically: of the two such frames, the one nearer the current orientation."""
+    """The grip site's frame pointing along ``-out`` (head-on at a front), the fingers closing
+    across a horizontal handle at 45° from the vertical (so the 20 cm hand spans only ±7 cm up
+    and down, clear of the table and the handles above and below); of the four such frames,
+    the one nearest the current orientation."""
     approach = -out / np.linalg.norm(out)
+    up = np.array([0.0, 0.0, 1.0])
+    side = np.cross(up, approach)
+    side /= np.linalg.norm(side)
     frames = []
-    for up in (1.0, -1.0):
-        closing = np.array([0.0, 0.0, up])
+    for roll in (np.pi / 4, -np.pi / 4, 3 * np.pi / 4, -3 * np.pi / 4):
+        closing = np.cos(roll) * up + np.sin(roll) * side
         frames.append(np.column_stack([closing, np.cross(approach, closing), approach]))
     return min(frames, key=lambda f: float(np.linalg.norm(rotation_error(f, current))))
 

@@ -26,6 +26,13 @@ class World:
         #: Where the grip site starts (the reset posture): options that leave the arm in an
         #: unusual posture return here, so OSC's null space brings the joints back too.
         self.home = self.arm.pos
+        self._hand_geoms = {
+            int(g)
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] in self.arm.bodies
+            and "gripper0_"
+            in (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or "")
+        }
 
     def state(self) -> np.ndarray:
         """LIBERO's flattened state ``[time, qpos, qvel]`` of the live data."""
@@ -36,6 +43,16 @@ class World:
         """Whether a schema fact holds now (``precondition``: the closed-world reading)."""
         self.replay.set_state(self.state())
         return self.facts.holds(fact, precondition)
+
+    def arm_clear(self) -> bool:
+        """Nothing of the scene touches the gripper now (an option that lets go ends so)."""
+        self.replay.set_state(self.state())
+        data, hand = self.replay.data, self._hand_geoms
+        for i in range(data.ncon):
+            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
+            if (g1 in hand) != (g2 in hand):
+                return False
+        return True
 
     def is_region(self, name: str) -> bool:
         return name in self.scene.regions

@@ -24,8 +24,11 @@ from typing import Any
 import h5py
 import numpy as np
 
+from aas_plan._files import default_mode
+
 _DEMO = re.compile(r"^demo_(\d+)$")
-_JSON_ATTRS = ("problem_info", "env_args", "env_info")
+#: Attributes stored as JSON text (LIBERO's own, and the ground truth `generate` writes).
+_JSON_ATTRS = ("problem_info", "env_args", "env_info", "segmentation", "boundaries", "options", "plan")
 
 
 class DemoFileError(ValueError):
@@ -199,6 +202,7 @@ def write_demo_file(
             data.attrs["total"] = total
             for key, value in (attrs or {}).items():
                 data.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
+        os.chmod(tmp, default_mode())
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
