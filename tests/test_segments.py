@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from aas_plan.planning.result import Step
-from aas_plan.schema import Duration
+from aas_plan.schema import LIBERO_SCHEMA, Duration
 from aas_plan.segments import (
     DurationModel,
     Segment,
@@ -167,7 +167,7 @@ def test_confidence_blends_slack_and_jitter() -> None:
     assert jitter_agreement(GOLD, [jittered_run], 0) == pytest.approx(48 / 50)
     scored = with_confidence(GOLD, [jittered_run])
     first = scored.segments[0]
-    slack = duration_slack(50, Duration(min_frames=20, max_frames=100))
+    slack = duration_slack(50, LIBERO_SCHEMA.operator(GOLD.segments[0].op).duration)
     assert first.confidence == pytest.approx(0.5 * 1.0 + 0.25 * slack + 0.25 * 48 / 50)
     assert confident([scored], threshold=0.99) == []
     assert confident([scored], threshold=0.5) == [scored]

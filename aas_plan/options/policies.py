@@ -90,6 +90,7 @@ def pick(w: World, obj: str, *_: str) -> Iterator[Action]:
     for attempt in range(2):
         closed = yield from _pinch(w, w.geoms(obj), center, clearance=CLEARANCE * (1 + attempt))
         if closed:
+            w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
             break
         yield from move(arm, arm.pos + np.array([0.0, 0.0, APPROACH]), arm.yaw, OPEN, tol=0.02)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, LIFT]), arm.yaw, CLOSE, tol=0.02)
@@ -118,12 +119,13 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     pts = w.points(obj)
     origin = np.array(d.xpos[w.body(obj)])
     foot = pts[:, :2] - origin[:2]  # the object's footprint around its origin
+    base = pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2] - origin[:2]  # what it will stand on
     bottom = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     candidates, box = _spots(w, target, obj)
     reach = np.abs(foot).max(0) + 0.02
     ignore = arm.bodies | w.bodies(obj)
     hmap = height_map(m, d, box[0] - reach, box[1] + reach, [], ignore)
-    support = np.array([hmap.at(foot + c).max() for c in candidates])
+    support = np.array([hmap.at(base + c).max() for c in candidates])
     # the lowest free spot; among equals, the centre, unless the object takes more than half the
     # region: then an end of it (nearest where the object comes from), leaving room for another
     size = np.ptp(pts[:, :2], axis=0)
@@ -132,7 +134,8 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     from_origin = np.linalg.norm(candidates - origin[:2], axis=1)
     score = support + (0.1 * from_origin - 0.3 * from_centre if crowded else 0.3 * from_centre)
     best = int(np.argmin(score))
-    grip_xy = candidates[best] - (origin[:2] - grip[:2])
+    offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
+    grip_xy = candidates[best] - offset[:2]
     release_z = support[best] + DROP - bottom
     # carry high enough to clear whatever lies between here and there
     radius = float(np.abs(foot).max())
@@ -148,7 +151,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     clear = float(np.max(way.height)) if np.isfinite(way.height).any() else support[best]
     travel = max(grip[2], release_z + 0.04, clear - bottom + 0.03)
     yield from _rise_to(w, travel, yaw, CLOSE)
-    yield from move(arm, np.array([*grip_xy, travel]), yaw, CLOSE, tol=0.012)
+    yield from move(arm, np.array([*grip_xy, travel]), yaw, CLOSE, tol=0.01, settle=True)
     yield from move(arm, np.array([*grip_xy, release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)

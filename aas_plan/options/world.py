@@ -26,6 +26,9 @@ class World:
         #: Where the grip site starts (the reset posture): options that leave the arm in an
         #: unusual posture return here, so OSC's null space brings the joints back too.
         self.home = self.arm.pos
+        #: Where each grasped object's origin sat from the grip site when the fingers closed on
+        #: it, resting as it lay: a held object swings, a placement should aim as if it did not.
+        self.held_offset: dict[str, np.ndarray] = {}
         self._hand_geoms = {
             int(g)
             for g in range(model.ngeom)
