@@ -1,5 +1,6 @@
 """Run a plan's options in sequence on a live env: each option's policy until it ends, then its
-termination β (the operator's termination literals on the sim predicates) or its timeout."""
+termination β (the operator's termination literals on the sim predicates, and for every
+operator but pick a gripper that touches nothing) or its timeout."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from aas_plan.options.world import World
 from aas_plan.planning.result import Plan
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
+from aas_plan.sim.verify import bind
 
 #: ``step(action)`` advances the env by one control step.
 StepFn = Callable[[np.ndarray], object]
@@ -49,7 +51,7 @@ class Episode:
         return bool(self.options) and all(o.terminated for o in self.options)
 
 
-def termination(w: World, op: Operator, binding: dict[str, str]) -> list[tuple[Fact, bool]]:
+def termination(op: Operator, binding: dict[str, str]) -> list[tuple[Fact, bool]]:
     """The operator's termination literals, ground, with the truth value each must have."""
     return [((lit.predicate, *(binding[a] for a in lit.args)), lit.positive) for lit in op.termination]
 
@@ -70,8 +72,6 @@ def execute(
     """Run every step of ``plan``; stop at the first option that fails to terminate in time.
     Each option may run for its operator's ``max_frames`` (the last one ``reserve_last`` fewer,
     leaving room for frames the caller appends)."""
-    from aas_plan.sim.verify import bind
-
     episode = episode or Episode()
     static = {p.name for p in schema.predicates if p.static}
 
@@ -83,7 +83,7 @@ def execute(
     for index, step in enumerate(plan.steps):
         op = schema.operator(step.op)
         binding = bind(op, step.args, w.problem, static)
-        checks = termination(w, op, binding)
+        checks = termination(op, binding)
         lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
         start = len(episode.actions)
         limit = op.duration.max_frames - (reserve_last if index == len(plan.steps) - 1 else 0)

@@ -40,7 +40,12 @@ def _rise_to(w: World, z: float, yaw: float, grip: float) -> Iterator[Action]:
 
 
 def _pinch(
-    w: World, geoms: np.ndarray, center: np.ndarray, half_open: float = 0.04, **grasp_options: object
+    w: World,
+    geoms: np.ndarray,
+    center: np.ndarray,
+    half_open: float = 0.04,
+    flip: bool = False,
+    **grasp_options: object,
 ) -> Generator[Action, None, bool]:
     """Approach from above, descend and close the fingers on ``geoms`` (a grasp planned on the
     current height map; ``grasp_options`` go to `plan_grasp`). False when the fingers were
@@ -50,7 +55,7 @@ def _pinch(
     lo, hi = pts.min(0), pts.max(0)
     hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
     grasp = plan_grasp(hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, **grasp_options)  # type: ignore[arg-type]
-    yaw = nearest_yaw(grasp.yaw, arm.yaw, arm)
+    yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm)
     log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
@@ -83,12 +88,15 @@ def _pinch(
 
 
 def pick(w: World, obj: str, *_: str) -> Iterator[Action]:
-    """Approach above the object, descend, close, lift; if the fingers were stopped on the way
-    down, rise and try once more with a wider berth."""
+    """Approach above the object, descend, close, lift; if the hand was stopped on the way down,
+    rise and try once more with a wider berth and the wrist turned the other way round."""
     arm = w.arm
     center = np.array(w.data.xipos[w.body(obj)])
     for attempt in range(2):
-        closed = yield from _pinch(w, w.geoms(obj), center, clearance=CLEARANCE * (1 + attempt))
+        # a retry turns the wrist the other way round: what stopped it may be the arm itself
+        closed = yield from _pinch(
+            w, w.geoms(obj), center, flip=attempt > 0, clearance=CLEARANCE * (1 + attempt)
+        )
         if closed:
             w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
             break
@@ -119,7 +127,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     pts = w.points(obj)
     origin = np.array(d.xpos[w.body(obj)])
     foot = pts[:, :2] - origin[:2]  # the object's footprint around its origin
-    base = pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2] - origin[:2]  # what it will stand on
+    base = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]  # what it will stand on
     bottom = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     candidates, box = _spots(w, target, obj)
     reach = np.abs(foot).max(0) + 0.02
@@ -155,6 +163,15 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     yield from move(arm, np.array([*grip_xy, release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
+
+
+def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
+    """A grid over the xy box of ``points``: a mesh's few vertices would let a rim pass between them."""
+    lo, hi = points.min(0), points.max(0)
+    xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
+    return np.stack(np.meshgrid(np.minimum(xs, hi[0]), np.minimum(ys, hi[1]), indexing="ij"), -1).reshape(
+        -1, 2
+    )
 
 
 def place_on(w: World, obj: str, support: str, *_: str) -> Iterator[Action]:
