@@ -15,7 +15,7 @@ from aas_plan.options.world import World
 from aas_plan.planning.result import Plan
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
-from aas_plan.sim.verify import bind
+from aas_plan.sim.verify import bind, literal_checks
 
 #: ``step(action)`` advances the env by one control step.
 StepFn = Callable[[np.ndarray], object]
@@ -53,7 +53,7 @@ class Episode:
 
 def termination(op: Operator, binding: dict[str, str]) -> list[tuple[Fact, bool]]:
     """The operator's termination literals, ground, with the truth value each must have."""
-    return [((lit.predicate, *(binding[a] for a in lit.args)), lit.positive) for lit in op.termination]
+    return literal_checks(op.termination, binding)
 
 
 def _done(w: World, checks: Sequence[tuple[Fact, bool]], lets_go: bool) -> bool:

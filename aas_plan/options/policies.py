@@ -13,11 +13,9 @@ from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_ya
 from aas_plan.options.geometry import (
     CLEARANCE,
     HAND_ABOVE_SITE,
-    collision_geoms,
     geom_points,
     height_map,
     plan_grasp,
-    subtree,
 )
 from aas_plan.options.world import World
 
@@ -37,6 +35,17 @@ def _rise_to(w: World, z: float, yaw: float, grip: float) -> Iterator[Action]:
     arm = w.arm
     if arm.pos[2] < z - 0.01:
         yield from move(arm, np.array([*arm.pos[:2], z]), yaw, grip, tol=0.015)
+
+
+def _highest_between(
+    w: World, a: np.ndarray, b: np.ndarray, margin: float, ignore: set[int], step: float
+) -> float | None:
+    """The highest surface over the xy box spanning ``a`` and ``b`` widened by ``margin`` (what a
+    straight move between them must pass over); None where nothing is there."""
+    way = height_map(
+        w.model, w.data, np.minimum(a, b) - margin, np.maximum(a, b) + margin, [], ignore, step=step
+    )
+    return float(np.max(way.height)) if np.isfinite(way.height).any() else None
 
 
 def _pinch(
@@ -60,16 +69,8 @@ def _pinch(
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
     start = arm.pos
-    way = height_map(
-        m,
-        d,
-        np.minimum(start[:2], above[:2]) - 0.1,
-        np.maximum(start[:2], above[:2]) + 0.1,
-        [],
-        arm.bodies,
-        step=0.008,
-    )
-    travel = float(np.max(way.height)) - HAND_ABOVE_SITE + 0.02 if np.isfinite(way.height).any() else 0.0
+    top = _highest_between(w, start[:2], above[:2], 0.1, arm.bodies, step=0.008)
+    travel = top - HAND_ABOVE_SITE + 0.02 if top is not None else 0.0
     if travel > above[2]:  # go over at that height, then straight down
         yield from _rise_to(w, travel, yaw, OPEN)
         yield from move(arm, np.array([*above[:2], travel]), yaw, OPEN, tol=0.015)
@@ -147,16 +148,8 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     release_z = support[best] + DROP - bottom
     # carry high enough to clear whatever lies between here and there
     radius = float(np.abs(foot).max())
-    way = height_map(
-        m,
-        d,
-        np.minimum(grip[:2], grip_xy) - radius,
-        np.maximum(grip[:2], grip_xy) + radius,
-        [],
-        ignore,
-        step=0.02,
-    )
-    clear = float(np.max(way.height)) if np.isfinite(way.height).any() else support[best]
+    top = _highest_between(w, grip[:2], grip_xy, radius, ignore, step=0.02)
+    clear = top if top is not None else support[best]
     travel = max(grip[2], release_z + 0.04, clear - bottom + 0.03)
     yield from _rise_to(w, travel, yaw, CLOSE)
     yield from move(arm, np.array([*grip_xy, travel]), yaw, CLOSE, tol=0.01, settle=True)
@@ -196,7 +189,7 @@ def _goal_q(w: World, unit: str, joint: int, test: str) -> float:
 def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
     """The geoms of the moving part that stand out furthest along ``direction`` (its handle)."""
     m, d = w.model, w.data
-    geoms = collision_geoms(m, subtree(m, int(m.jnt_bodyid[joint])))
+    geoms = w.part_geoms(joint)
     reach = np.array([(geom_points(m, d, [g]) @ direction).max() for g in geoms])
     handle: np.ndarray = geoms[reach > reach.max() - 0.008]
     return handle
@@ -265,7 +258,7 @@ def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
         raise ValueError(f"opening the hinged door of {unit!r} is not scripted yet")
     hinge = np.array(w.data.xanchor[joint])
     axis = w.joint_axis(joint)
-    door = collision_geoms(w.model, subtree(w.model, int(w.model.jnt_bodyid[joint])))
+    door = w.part_geoms(joint)
     pts = geom_points(w.model, w.data, door)
     radial = pts[:, :2] - hinge[:2]
     tip = pts[int(np.argmax(np.linalg.norm(radial, axis=1)))]
@@ -307,7 +300,7 @@ def _turn(w: World, unit: str, on: bool) -> Iterator[Action]:
     """Pinch the knob and twist it about its axis just past LIBERO's threshold, then let go."""
     arm = w.arm
     joint = w.joint(unit)
-    knob = collision_geoms(w.model, subtree(w.model, int(w.model.jnt_bodyid[joint])))
+    knob = w.part_geoms(joint)
     goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff")
     yield from _pinch(w, knob, np.array(w.data.xanchor[joint]))
     twist = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)

@@ -92,6 +92,10 @@ class World:
             raise KeyError(f"{unit!r} has no articulation joint")
         return joints[0]
 
+    def part_geoms(self, joint: int) -> np.ndarray:
+        """The colliding geoms of what a joint moves (a drawer, a door, a knob)."""
+        return collision_geoms(self.model, subtree(self.model, int(self.model.jnt_bodyid[joint])))
+
     def joint_q(self, joint: int) -> float:
         return float(self.data.qpos[self.model.jnt_qposadr[joint]])
 

@@ -14,7 +14,6 @@ import contextlib
 import json
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +23,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from aas_plan._files import default_mode
+from aas_plan._files import atomic_target
 
 _DEMO = re.compile(r"^demo_(\d+)$")
 #: Attributes stored as JSON text (LIBERO's own, and the ground truth `generate` writes).
@@ -172,39 +171,29 @@ def write_demo_file(
 ) -> Path:
     """Write demos in LIBERO's layout (``data/demo_<i>``) to a temp file, then rename it over ``path``.
     Dict values in ``attrs`` (``problem_info``, ``env_args``) are stored as JSON, as LIBERO does."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as h5:
-            data = h5.create_group("data")
-            total = 0
-            count = 0
-            for i, demo in enumerate(demos):
-                group = data.create_group(f"demo_{i}")
-                states = np.asarray(demo.states, dtype=np.float64)
-                group.create_dataset("states", data=states)
-                group.create_dataset("actions", data=np.asarray(demo.actions, dtype=np.float64))
-                for name, values in (("rewards", demo.rewards), ("dones", demo.dones)):
-                    if values is not None:
-                        group.create_dataset(name, data=np.asarray(values))
-                for name, values in demo.obs.items():
-                    group.create_dataset(f"obs/{name}", data=np.asarray(values))
-                group.attrs["model_file"] = demo.model_file
-                group.attrs["num_samples"] = len(states)
-                group.attrs["init_state"] = states[0]
-                for key, value in demo.attrs.items():
-                    group.attrs[key] = json.dumps(value) if isinstance(value, dict | list) else value
-                total += len(states)
-                count += 1
-            data.attrs["num_demos"] = count
-            data.attrs["total"] = total
-            for key, value in (attrs or {}).items():
-                data.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
-        os.chmod(tmp, default_mode())
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return target
+    with atomic_target(path) as tmp, h5py.File(tmp, "w") as h5:
+        data = h5.create_group("data")
+        total = 0
+        count = 0
+        for i, demo in enumerate(demos):
+            group = data.create_group(f"demo_{i}")
+            states = np.asarray(demo.states, dtype=np.float64)
+            group.create_dataset("states", data=states)
+            group.create_dataset("actions", data=np.asarray(demo.actions, dtype=np.float64))
+            for name, values in (("rewards", demo.rewards), ("dones", demo.dones)):
+                if values is not None:
+                    group.create_dataset(name, data=np.asarray(values))
+            for name, values in demo.obs.items():
+                group.create_dataset(f"obs/{name}", data=np.asarray(values))
+            group.attrs["model_file"] = demo.model_file
+            group.attrs["num_samples"] = len(states)
+            group.attrs["init_state"] = states[0]
+            for key, value in demo.attrs.items():
+                group.attrs[key] = json.dumps(value) if isinstance(value, dict | list) else value
+            total += len(states)
+            count += 1
+        data.attrs["num_demos"] = count
+        data.attrs["total"] = total
+        for key, value in (attrs or {}).items():
+            data.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
+    return Path(path)

@@ -35,7 +35,7 @@ from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.verify import SchemaFacts, bind
+from aas_plan.sim.verify import SchemaFacts, bind, literal_checks
 
 GRIP_SITE = "gripper0_grip_site"
 
@@ -115,13 +115,8 @@ def step_cues(
     for step in plan.steps:
         op = schema.operator(step.op)
         binding = bind(op, step.args, problem, static)
-        term = [((x.predicate, *(binding[a] for a in x.args)), x.positive) for x in op.termination]
-        pre = [
-            ((x.predicate, *(binding[a] for a in x.args)), x.positive)
-            for x in op.pre
-            if x.predicate not in static
-        ]
-        checks.append((term, pre))
+        changing = [x for x in op.pre if x.predicate not in static]
+        checks.append((literal_checks(op.termination, binding), literal_checks(changing, binding)))
     site = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_SITE, GRIP_SITE)
     beta = np.zeros((len(checks), len(chosen)), dtype=bool)
     pre_ok = np.zeros_like(beta)

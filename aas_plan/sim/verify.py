@@ -156,8 +156,14 @@ def bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) 
     return binding
 
 
-def _ground(lit: Lit, binding: dict[str, str]) -> Fact:
+def ground(lit: Lit, binding: dict[str, str]) -> Fact:
+    """A schema literal's fact under a binding of its variables."""
     return (lit.predicate, *(binding[a] for a in lit.args))
+
+
+def literal_checks(lits: Sequence[Lit], binding: dict[str, str]) -> list[tuple[Fact, bool]]:
+    """Each literal as (ground fact, the truth value it asks for)."""
+    return [(ground(lit, binding), lit.positive) for lit in lits]
 
 
 def _show(fact: Fact) -> str:
@@ -186,13 +192,13 @@ def verify(
         replay.set_state(demo.states_at([seg.start])[0])
         pre = tuple(
             AtomCheck(
-                _show(_ground(x, binding)), x.positive, facts.holds(_ground(x, binding), precondition=True)
+                _show(ground(x, binding)), x.positive, facts.holds(ground(x, binding), precondition=True)
             )
             for x in pre_lits
         )
         replay.set_state(demo.states_at([seg.end])[0])
         effects = tuple(
-            AtomCheck(_show(_ground(x, binding)), value, facts.holds(_ground(x, binding)))
+            AtomCheck(_show(ground(x, binding)), value, facts.holds(ground(x, binding)))
             for x, value in post
         )
         checks.append(SegmentCheck(i, f"{seg.op}({', '.join(seg.args)})", seg.start, seg.end, pre, effects))
