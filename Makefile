@@ -18,7 +18,7 @@ $(CORE): pyproject.toml | $(BIN)/python
 	touch $@
 
 $(TEST): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames]'
 	touch $@ $(CORE)
 
 demo: $(CORE)

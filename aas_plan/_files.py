@@ -9,12 +9,12 @@ from contextlib import contextmanager
 from pathlib import Path
 
 
-def default_mode() -> int:
-    """The permissions a plainly created file gets here (0o666 less the umask): temp files are
-    created 0o600, and a renamed temp file should not keep that."""
+def default_mode(folder: bool = False) -> int:
+    """The permissions a plainly created file (or folder) gets here (0o666, 0o777, less the
+    umask): temp files are created 0o600, and a renamed temp file should not keep that."""
     mask = os.umask(0)
     os.umask(mask)
-    return 0o666 & ~mask
+    return (0o777 if folder else 0o666) & ~mask
 
 
 @contextmanager

@@ -400,6 +400,38 @@ def cmd_segment(args: argparse.Namespace) -> int:
     return EXIT_REJECTED if rejected else EXIT_OK
 
 
+def cmd_batch(args: argparse.Namespace) -> int:
+    """``aas-plan batch DIR -o OUT [--workers N]``: slice every demo file of DIR into the dataset OUT."""
+    from aas_plan.datasets.batch import run_batch
+
+    if not Path(args.folder).is_dir():
+        _print_err(f"{args.folder}: error: not a folder")
+        return EXIT_BAD_INPUT
+    total = len(list(Path(args.folder).rglob("*.hdf5")))
+    count = {"done": 0}
+
+    def progress(path: str, result: object) -> None:
+        count["done"] += 1
+        filled = round(30 * count["done"] / max(total, 1))
+        print(
+            f"\r[{'#' * filled}{'-' * (30 - filled)}] {count['done']}/{total} files", end="", file=sys.stderr
+        )
+        if isinstance(result, str):
+            print(f"\n{path}: skipped: {result}", file=sys.stderr)
+
+    report = run_batch(
+        args.folder,
+        args.output,
+        workers=args.workers,
+        min_confidence=args.min_confidence,
+        frames=args.frames,
+        progress=progress,
+    )
+    print(file=sys.stderr)
+    print(report.table())
+    return EXIT_OK if not report.failed else EXIT_REJECTED
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
@@ -494,6 +526,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", help="one demo group (default: every demo)")
     p.add_argument("--json", action="store_true", help="print segmentations as JSON")
     p.set_defaults(run=cmd_segment)
+
+    p = sub.add_parser("batch", help="plan, segment, validate, verify and export every demo file of a folder")
+    p.add_argument("folder", metavar="DIR")
+    p.add_argument(
+        "-o", "--output", metavar="OUT", required=True, help="the dataset folder (resumed if there)"
+    )
+    p.add_argument("--workers", type=int, default=1, metavar="N")
+    p.add_argument("--min-confidence", type=float, default=0.0, metavar="C")
+    p.add_argument(
+        "--frames", action="store_true", help="also write per-segment frame folders (needs images)"
+    )
+    p.set_defaults(run=cmd_batch)
     return parser
 
 

@@ -85,3 +85,49 @@ def classical_plans(libero_files: list[Path]) -> dict[Path, Any]:
         for path in libero_files:
             results[path] = plan(load_bddl(path))
     return results
+
+
+@pytest.fixture(scope="session")
+def generated(
+    tmp_path_factory: pytest.TempPathFactory, libero_task: Callable[[str, str], Path]
+) -> dict[str, Any]:
+    """Two demos of "put the bowl on the plate" and one of "open the middle drawer", generated once."""
+    from aas_plan.options.generate import generate
+
+    out = tmp_path_factory.mktemp("generated")
+    files = {
+        "bowl": libero_task("libero_goal", "put_the_bowl_on_the_plate"),
+        "drawer": libero_task("libero_goal", "open_the_middle_drawer"),
+    }
+    reports: dict[str, Any] = {}
+    for key, bddl in files.items():
+        n = 2 if key == "bowl" else 1
+        reports[key] = (bddl, generate(bddl, n, out / f"{key}.hdf5", seed=0))
+    return reports
+
+
+@pytest.fixture(scope="session")
+def imaged_demo(tmp_path_factory: pytest.TempPathFactory, libero_task: Callable[[str, str], Path]) -> Path:
+    """One generated demo of "put the bowl on the plate" with agentview and wrist images, rendered
+    without a GPU through OSMesa (in a subprocess: MuJoCo picks its GL backend on first import)."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("images") / "images.hdf5"
+    task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
+    env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+    command = [
+        sys.executable,
+        "-m",
+        "aas_plan.cli",
+        "generate",
+        str(task),
+        "-n",
+        "1",
+        "-o",
+        str(out),
+        "--images",
+    ]
+    proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out

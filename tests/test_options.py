@@ -5,9 +5,6 @@ their boundaries; the grasp planner on synthetic height maps."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -35,23 +32,6 @@ def _scene_plan(path: Path) -> tuple[Scene, Plan]:
     found = plan(scene)
     assert isinstance(found, Plan)
     return scene, found
-
-
-@pytest.fixture(scope="session")
-def generated(tmp_path_factory: pytest.TempPathFactory, libero_task: Callable[[str, str], Path]) -> Generated:
-    """Two demos of "put the bowl on the plate" and one of "open the middle drawer", generated once."""
-    from aas_plan.options.generate import generate
-
-    out = tmp_path_factory.mktemp("generated")
-    files = {
-        "bowl": libero_task("libero_goal", "put_the_bowl_on_the_plate"),
-        "drawer": libero_task("libero_goal", "open_the_middle_drawer"),
-    }
-    reports: Generated = {}
-    for key, bddl in files.items():
-        n = 2 if key == "bowl" else 1
-        reports[key] = (bddl, generate(bddl, n, out / f"{key}.hdf5", seed=0))
-    return reports
 
 
 @pytest.mark.libero
@@ -214,26 +194,9 @@ def test_state_segmenter_is_less_confident_with_the_wrong_plan(generated: Genera
 
 @pytest.mark.libero
 @pytest.mark.slow
-def test_generate_records_camera_images(tmp_path: Path, libero_task: Callable[[str, str], Path]) -> None:
-    """Agentview and wrist images rendered without a GPU through OSMesa (in a subprocess: MuJoCo
-    picks its GL backend when it is first imported)."""
-    out = tmp_path / "images.hdf5"
-    task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
-    env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
-    command = [
-        sys.executable,
-        "-m",
-        "aas_plan.cli",
-        "generate",
-        str(task),
-        "-n",
-        "1",
-        "-o",
-        str(out),
-        "--images",
-    ]
-    proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=600, check=False)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+def test_generate_records_camera_images(imaged_demo: Path) -> None:
+    """Agentview and wrist images rendered without a GPU through OSMesa (see the fixture)."""
+    out = imaged_demo
     with DemoFile(out) as demos:
         demo = demos["demo_0"]
         for name in ("agentview_rgb", "eye_in_hand_rgb"):

@@ -100,6 +100,16 @@ class Demo:
             raise DemoFileError(f"{self.file}: {self.demo_id} has no dataset {name!r}")
         return self._group[name]
 
+    def names(self) -> list[str]:
+        """Every per-frame dataset of the demo by path (``states``, ``actions``, ``obs/…``)."""
+        found: list[str] = []
+        self._group.visititems(
+            lambda name, item: (
+                found.append(name) if isinstance(item, h5py.Dataset) and item.shape[:1] == (self.T,) else None
+            )
+        )
+        return found
+
     def __repr__(self) -> str:
         return f"Demo({self.file!r}, {self.demo_id!r}, T={self.T})"
 

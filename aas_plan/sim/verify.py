@@ -198,8 +198,7 @@ def verify(
         )
         replay.set_state(demo.states_at([seg.end])[0])
         effects = tuple(
-            AtomCheck(_show(ground(x, binding)), value, facts.holds(ground(x, binding)))
-            for x, value in post
+            AtomCheck(_show(ground(x, binding)), value, facts.holds(ground(x, binding))) for x, value in post
         )
         checks.append(SegmentCheck(i, f"{seg.op}({', '.join(seg.args)})", seg.start, seg.end, pre, effects))
     replay.set_state(demo.states_at([demo.T - 1])[0])

@@ -1,0 +1,172 @@
+"""Write atomic segments as a dataset: LIBERO/robomimic HDF5 with one demo per segment, a JSONL
+manifest, and (where the demos hold images) one frame folder per segment, grouped by instruction
+as in the public GATE-VLAP release. Every write is atomic; the manifest is written last and
+records what is done, so a re-run skips what it lists and never duplicates."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import tempfile
+from collections import Counter, defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from aas_plan._files import atomic_target, default_mode, write_text_atomic
+from aas_plan.datasets.slicing import AtomicSegment
+from aas_plan.sim.demos import DemoFile, DemoFileError
+
+HDF5_NAME, MANIFEST_NAME, FRAMES_DIR = "atomic.hdf5", "manifest.jsonl", "frames"
+
+
+@dataclass(frozen=True)
+class ExportSummary:
+    """What one export call did."""
+
+    written: int
+    already_there: int
+    below_confidence: int
+    total: int  # segments in the dataset now
+    hdf5: Path
+    manifest: Path
+
+
+def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, object]]:
+    """The manifest's entries (one JSON object a line); a bad line names the file and line."""
+    entries: list[dict[str, object]] = []
+    if not Path(path).exists():
+        return entries
+    for number, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            entries.append(json.loads(line))
+        except json.JSONDecodeError as err:
+            raise DemoFileError(
+                f"{path}:{number}:{err.colno}: not a JSON manifest line ({err.msg})"
+            ) from None
+    return entries
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_") or "step"
+
+
+def export(
+    segments: Iterable[AtomicSegment],
+    out: str | os.PathLike[str],
+    min_confidence: float = 0.0,
+    frames: bool = False,
+    image: str = "agentview_rgb",
+) -> ExportSummary:
+    """Add ``segments`` with confidence ≥ ``min_confidence`` to the dataset in folder ``out``
+    (created if missing); ``frames`` also writes ``frames/<instruction>/demo_<i>/`` with a PNG
+    of ``obs/<image>`` and a JSON of state and action per frame (needs Pillow)."""
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    manifest = read_manifest(root / MANIFEST_NAME)
+    done = {str(e["key"]) for e in manifest}
+    todo, low, seen = [], 0, 0
+    for seg in segments:
+        if seg.key in done:
+            seen += 1
+        elif seg.confidence < min_confidence:
+            low += 1
+        else:
+            todo.append(seg)
+            done.add(seg.key)
+    per_instruction = Counter(str(e["instruction"]) for e in manifest)
+    first = len(manifest)
+    entries = []
+    for k, seg in enumerate(todo):
+        entry = {"key": seg.key, **json.loads(seg.model_dump_json()), "hdf5_demo": f"demo_{first + k}"}
+        if frames:
+            folder = Path(FRAMES_DIR) / _slug(seg.instruction) / f"demo_{per_instruction[seg.instruction]}"
+            per_instruction[seg.instruction] += 1
+            _write_frames(seg, root / folder, image)
+            entry["frames"] = folder.as_posix()
+        entries.append(entry)
+    if todo:
+        _append_hdf5(root / HDF5_NAME, todo, first)
+        lines = [json.dumps(e) for e in (*manifest, *entries)]
+        write_text_atomic(root / MANIFEST_NAME, "\n".join(lines) + "\n")
+    return ExportSummary(len(todo), seen, low, first + len(todo), root / HDF5_NAME, root / MANIFEST_NAME)
+
+
+def _append_hdf5(path: Path, segments: list[AtomicSegment], first: int) -> None:
+    """Copy the demos already there and add one per segment, into a temp file renamed over ``path``."""
+    by_source: dict[str, list[tuple[int, AtomicSegment]]] = defaultdict(list)
+    for k, seg in enumerate(segments):
+        by_source[seg.source].append((first + k, seg))
+    with atomic_target(path) as tmp, h5py.File(tmp, "w") as h5:
+        data = h5.create_group("data")
+        total = 0
+        if path.exists():
+            with h5py.File(path, "r") as old:
+                for name in old["data"]:
+                    old.copy(old["data"][name], data, name=name)
+                    total += int(old["data"][name]["states"].shape[0])
+        for source, items in by_source.items():
+            with DemoFile(source) as demos:
+                for index, seg in items:
+                    total += _write_segment(data.create_group(f"demo_{index}"), demos, seg)
+        data.attrs["num_demos"] = len(data)
+        data.attrs["total"] = total
+        data.attrs["dataset"] = "aas_plan atomic segments"
+
+
+def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> int:
+    """One segment as a LIBERO demo: its frames of states, actions and observations."""
+    demo = demos[seg.demo]
+    span = slice(seg.start, seg.end + 1)
+    states = np.asarray(demo.states[span])
+    group.create_dataset("states", data=states)
+    for name in demo.names():
+        if name != "states":
+            group.create_dataset(name, data=np.asarray(demo.dataset(name)[span]), compression="gzip")
+    group.attrs["model_file"] = demo.model_xml
+    group.attrs["init_state"] = states[0]
+    group.attrs["num_samples"] = len(states)
+    group.attrs["language_instruction"] = seg.instruction
+    group.attrs["source_file"], group.attrs["source_demo"] = seg.source, seg.demo
+    for key in ("index", "op", "task", "start", "end", "confidence", "verified"):
+        group.attrs[key] = getattr(seg, key)
+    group.attrs["args"] = json.dumps(list(seg.args))
+    group.attrs["key"] = seg.key
+    return len(states)
+
+
+def _write_frames(seg: AtomicSegment, folder: Path, image: str) -> None:
+    """``frame_<t>.png`` and ``frame_<t>.json`` (state, action) for each frame of the segment,
+    written into a temp folder renamed into place."""
+    try:
+        from PIL import Image
+    except ImportError:
+        raise RuntimeError("frame folders need Pillow: pip install 'aas_plan[frames]'") from None
+    with DemoFile(seg.source) as demos:
+        demo = demos[seg.demo]
+        span = slice(seg.start, seg.end + 1)
+        pictures = np.asarray(demo.dataset(f"obs/{image}")[span])
+        states = np.asarray(demo.states[span])
+        actions = np.asarray(demo.dataset("actions")[span])
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        for t, (picture, state, action) in enumerate(zip(pictures, states, actions, strict=True)):
+            Image.fromarray(picture.astype(np.uint8)).save(tmp / f"frame_{t:04d}.png")
+            record = {"frame": seg.start + t, "state": state.tolist(), "action": action.tolist()}
+            (tmp / f"frame_{t:04d}.json").write_text(json.dumps(record), encoding="utf-8")
+        (tmp / "segment.json").write_text(seg.model_dump_json(indent=2), encoding="utf-8")
+        if folder.exists():  # left by a run that stopped before its manifest was written
+            shutil.rmtree(folder)
+        os.chmod(tmp, default_mode(folder=True))
+        os.replace(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise

@@ -1,0 +1,116 @@
+"""From a demonstration file to atomic segments: plan the task, segment every demo from its
+replayed states, validate (Stage III), verify pre/postconditions, and keep what passes."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict
+
+from aas_plan.bddl import Scene, load_bddl, parse_bddl
+from aas_plan.planning import NoPlan, plan
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim.demos import DemoFile, DemoFileError
+from aas_plan.sim.replay import Replay
+from aas_plan.sim.segmenter import StateSegmenter
+from aas_plan.sim.verify import verify
+
+
+class AtomicSegment(BaseModel):
+    """One atomic action cut out of a demonstration, with where it came from and how sure we are."""
+
+    model_config = ConfigDict(frozen=True)
+
+    source: str  # the demonstration file
+    demo: str  # its demo group (``demo_3``)
+    index: int  # the step of the plan
+    op: str
+    args: tuple[str, ...]
+    instruction: str  # the step's language (from the schema's template)
+    task: str
+    start: int
+    end: int  # inclusive
+    confidence: float
+    verified: bool  # preconditions held at ``start`` and effects at ``end`` on the replayed states
+    failing: tuple[str, ...] = ()  # the atoms that did not, if any
+
+    @property
+    def key(self) -> str:
+        """A stable id: the same segment of the same file always gets it (re-runs skip it)."""
+        return f"{Path(self.source).stem}/{self.demo}/{self.index}"
+
+
+@dataclass
+class SliceResult:
+    """Segments of one file, and what was left out (a demo, or ``demo/step``), with why."""
+
+    source: str
+    segments: list[AtomicSegment] = field(default_factory=list)
+    rejected: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    demos: int = 0
+
+
+def demo_scene(demos: DemoFile, bddl: str | os.PathLike[str] | None = None) -> Scene:
+    """The task of a demo file: ``bddl`` if given, else its ``bddl_file_name`` (or, when that
+    path does not exist here, the BDDL text LIBERO stores beside it)."""
+    if bddl is not None:
+        return load_bddl(bddl)
+    attrs = demos.attrs
+    source, content = attrs.get("bddl_file_name"), attrs.get("bddl_file_content")
+    if source and Path(str(source)).exists():
+        return load_bddl(str(source))
+    if isinstance(content, str) and "(define" in content:
+        return parse_bddl(content, str(source or demos.path))
+    raise DemoFileError(f"{demos.path}: the file names no readable BDDL task (bddl_file_name); pass one")
+
+
+def slice_file(
+    path: str | os.PathLike[str],
+    bddl: str | os.PathLike[str] | None = None,
+    segmenter: StateSegmenter | None = None,
+    verified_only: bool = True,
+) -> SliceResult:
+    """Plan → segment → validate → verify every demo of ``path``. A demo whose segmentation is
+    rejected gives no segments; with ``verified_only``, a segment whose own pre/postconditions
+    fail on the replayed states is left out (and listed in ``rejected`` as ``demo_i/k``)."""
+    segmenter = segmenter or StateSegmenter()
+    result = SliceResult(os.fspath(path))
+    with DemoFile(path) as demos:
+        scene = demo_scene(demos, bddl)
+        found = plan(scene)
+        if isinstance(found, NoPlan):
+            raise DemoFileError(f"{path}: {scene.task_name} has no plan: {found.message}")
+        for demo in demos:
+            result.demos += 1
+            replay = Replay.from_demo(demo, scene)
+            seg = segmenter.segment(demo, scene, found, replay=replay)
+            if not isinstance(seg, Segmentation):
+                result.rejected[demo.demo_id] = seg.reasons
+                continue
+            report = verify(demo, seg, scene, replay=replay)
+            failing = {
+                s.index: tuple(c.atom for c in (*s.pre, *s.post) if not c.passed) for s in report.segments
+            }
+            for i, (s, step) in enumerate(zip(seg.segments, found.steps, strict=True)):
+                if verified_only and failing[i]:
+                    result.rejected[f"{demo.demo_id}/{i}"] = (f"{step}: not verified", *failing[i])
+                    continue
+                result.segments.append(
+                    AtomicSegment(
+                        source=result.source,
+                        demo=demo.demo_id,
+                        index=i,
+                        op=s.op,
+                        args=s.args,
+                        instruction=step.text,
+                        task=scene.task_name,
+                        start=s.start,
+                        end=s.end,
+                        confidence=s.confidence,
+                        verified=not failing[i],
+                        failing=failing[i],
+                    )
+                )
+    return result

@@ -1,0 +1,111 @@
+"""The atomic dataset: generated LIBERO demos sliced into verified segments and exported as
+one-demo-per-segment HDF5, a JSONL manifest and per-segment frame folders; re-runs resume."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from aas_plan.datasets import export, slice_file
+from aas_plan.datasets.export import read_manifest
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim import DemoFile
+from aas_plan.sim.demos import DemoFileError
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_slices_export_as_one_demo_per_segment(generated: dict[str, Any], tmp_path: Path) -> None:
+    _, report = generated["bowl"]
+    sliced = slice_file(report.path)
+    assert sliced.demos == 2
+    with DemoFile(report.path) as demos:
+        truths = {d.demo_id: Segmentation.from_data(d.attrs["segmentation"]) for d in demos}
+    # every kept segment is verified and lies near its ground-truth span
+    assert sliced.segments and all(s.verified for s in sliced.segments)
+    for seg in sliced.segments:
+        truth = truths[seg.demo].segments[seg.index]
+        assert (seg.op, seg.args) == (truth.op, truth.args)
+        assert abs(seg.start - truth.start) <= 10 and abs(seg.end - truth.end) <= 10
+    kept = {(s.demo, s.index) for s in sliced.segments}
+    assert len(kept) + len(sliced.rejected) == 2 * 2  # two demos of pick + place_on
+
+    summary = export(sliced.segments, tmp_path / "atomic")
+    assert summary.written == len(sliced.segments) and summary.total == summary.written
+    entries = read_manifest(summary.manifest)
+    assert [e["key"] for e in entries] == [s.key for s in sliced.segments]
+    with DemoFile(summary.hdf5) as out, DemoFile(report.path) as source:
+        assert len(out) == len(sliced.segments)
+        for entry in entries:
+            demo = out[str(entry["hdf5_demo"])]
+            attrs = demo.attrs
+            assert attrs["language_instruction"] == entry["instruction"]
+            assert (attrs["source_demo"], attrs["start"], attrs["end"]) == (
+                entry["demo"],
+                entry["start"],
+                entry["end"],
+            )
+            assert json.loads(attrs["args"]) == entry["args"]
+            original = source[str(entry["demo"])]
+            span = slice(int(entry["start"]), int(entry["end"]) + 1)
+            np.testing.assert_array_equal(np.asarray(demo.states), np.asarray(original.states[span]))
+            np.testing.assert_array_equal(
+                np.asarray(demo.dataset("actions")), np.asarray(original.dataset("actions")[span])
+            )
+            assert demo.model_xml == original.model_xml
+
+    # a re-run adds nothing and changes nothing; a higher confidence bar filters new ones only
+    again = export(sliced.segments, tmp_path / "atomic")
+    assert (again.written, again.already_there, again.total) == (0, len(sliced.segments), summary.total)
+    assert read_manifest(again.manifest) == entries
+    fresh = export(sliced.segments, tmp_path / "strict", min_confidence=1.01)
+    assert (fresh.written, fresh.below_confidence) == (0, len(sliced.segments))
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_frame_folders_per_instruction(imaged_demo: Path, tmp_path: Path) -> None:
+    sliced = slice_file(imaged_demo, verified_only=False)
+    assert sliced.segments
+    summary = export(sliced.segments, tmp_path / "atomic", frames=True)
+    from PIL import Image
+
+    for entry in read_manifest(summary.manifest):
+        folder = tmp_path / "atomic" / str(entry["frames"])
+        assert folder.parent.name == str(entry["instruction"]).replace(" ", "_")
+        assert folder.name == "demo_0"
+        pictures = sorted(folder.glob("frame_*.png"))
+        assert len(pictures) == int(entry["end"]) - int(entry["start"]) + 1
+        assert np.asarray(Image.open(pictures[0])).shape == (128, 128, 3)
+        record = json.loads((folder / "frame_0000.json").read_text())
+        assert record["frame"] == entry["start"] and len(record["action"]) == 7
+
+
+def test_bad_manifest_line_is_located(tmp_path: Path) -> None:
+    (tmp_path / "manifest.jsonl").write_text('{"key": "a"}\n{not json\n')
+    with pytest.raises(DemoFileError, match=r"manifest.jsonl:2:2: not a JSON manifest line"):
+        read_manifest(tmp_path / "manifest.jsonl")
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -> None:
+    import shutil
+
+    from aas_plan.cli import main
+
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    _, report = generated["drawer"]
+    shutil.copy(report.path, folder / "drawer.hdf5")
+    (folder / "broken.hdf5").write_bytes(b"not hdf5")
+    code = main(["batch", str(folder), "-o", str(tmp_path / "out"), "--workers", "2"])
+    assert code == 1  # a file failed, and the batch still finished
+    entries = read_manifest(tmp_path / "out" / "manifest.jsonl")
+    assert [e["op"] for e in entries] == ["open"]
+    assert main(["batch", str(folder), "-o", str(tmp_path / "out")]) == 1
+    assert len(read_manifest(tmp_path / "out" / "manifest.jsonl")) == 1  # resumed, not duplicated
