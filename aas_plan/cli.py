@@ -244,25 +244,19 @@ def cmd_metrics(args: argparse.Namespace) -> int:
 
 
 def _demo_scene(path: str, bddl: str | None, demo_file: DemoFile) -> Scene | None:
-    """The scene of a demo file: ``--bddl`` if given, else the file's ``bddl_file_name``."""
-    source = bddl or demo_file.attrs.get("bddl_file_name")
-    content = demo_file.attrs.get("bddl_file_content")
-    if (
-        not bddl
-        and source
-        and not Path(str(source)).exists()
-        and isinstance(content, str)
-        and "(define" in content
-    ):
-        try:
-            return parse_bddl(content, str(source))
-        except BDDLError as err:
-            _print_err(str(err))
-            return None
-    if not source:
+    """The scene of a demo file: ``--bddl`` if given, else the task the file records."""
+    try:
+        source, text = demo_file.task(bddl)
+    except DemoFileError:
         _print_err(f"{path}: error: the file names no BDDL task (bddl_file_name); pass --bddl FILE")
         return None
-    return _scene_or_exit(str(source))
+    if text is None:
+        return _scene_or_exit(source)
+    try:
+        return parse_bddl(text, source)
+    except BDDLError as err:
+        _print_err(str(err))
+        return None
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
@@ -307,19 +301,20 @@ def cmd_atoms(args: argparse.Namespace) -> int:
 
 
 class _Progress:
-    """A one-line progress bar on stderr: ``[#####-----] 5/10 rollouts, 4 ok``."""
+    """A one-line progress bar on stderr: ``[#####-----] 5/10 rollouts, 4 succeeded``."""
 
-    def __init__(self, total: int, width: int = 30) -> None:
-        self.total, self.width, self.done, self.ok = total, width, 0, 0
+    def __init__(self, total: int, noun: str, good: str, width: int = 30) -> None:
+        self.total, self.noun, self.good, self.width, self.done, self.ok = total, noun, good, width, 0, 0
 
-    def __call__(self, rollout: object) -> None:
+    def step(self, ok: bool) -> None:
+        """One more item done (``ok``: it counts as good)."""
         self.done += 1
-        self.ok += bool(getattr(rollout, "success", False))
+        self.ok += ok
         filled = round(self.width * self.done / max(self.total, 1))
         bar = "#" * filled + "-" * (self.width - filled)
         end = "\n" if self.done >= self.total else ""
         print(
-            f"\r[{bar}] {self.done}/{self.total} rollouts, {self.ok} succeeded",
+            f"\r[{bar}] {self.done}/{self.total} {self.noun}, {self.ok} {self.good}",
             end=end,
             file=sys.stderr,
             flush=True,
@@ -335,6 +330,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     except ImportError as err:  # pragma: no cover - the libero extra is missing
         _print_err(f"error: {err}")
         return EXIT_BAD_INPUT
+    bar = _Progress(args.n, "rollouts", "succeeded")
     try:
         report = generate(
             args.bddl_file,
@@ -344,7 +340,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             init=args.init,
             images=args.images,
             keep_failures=args.keep_failures,
-            progress=_Progress(args.n),
+            progress=lambda rollout: bar.step(rollout.success),
         )
     except ImportError as err:
         _print_err(f"error: {err}")
@@ -402,22 +398,17 @@ def cmd_segment(args: argparse.Namespace) -> int:
 
 def cmd_batch(args: argparse.Namespace) -> int:
     """``aas-plan batch DIR -o OUT [--workers N]``: slice every demo file of DIR into the dataset OUT."""
-    from aas_plan.datasets.batch import run_batch
+    from aas_plan.datasets.batch import demo_files, run_batch
 
     if not Path(args.folder).is_dir():
         _print_err(f"{args.folder}: error: not a folder")
         return EXIT_BAD_INPUT
-    total = len(list(Path(args.folder).rglob("*.hdf5")))
-    count = {"done": 0}
+    bar = _Progress(len(demo_files(args.folder, args.output)), "files", "read")
 
     def progress(path: str, result: object) -> None:
-        count["done"] += 1
-        filled = round(30 * count["done"] / max(total, 1))
-        print(
-            f"\r[{'#' * filled}{'-' * (30 - filled)}] {count['done']}/{total} files", end="", file=sys.stderr
-        )
         if isinstance(result, str):
-            print(f"\n{path}: skipped: {result}", file=sys.stderr)
+            print(f"\r{path}: skipped: {result}", file=sys.stderr)
+        bar.step(not isinstance(result, str))
 
     report = run_batch(
         args.folder,
@@ -427,7 +418,6 @@ def cmd_batch(args: argparse.Namespace) -> int:
         frames=args.frames,
         progress=progress,
     )
-    print(file=sys.stderr)
     print(report.table())
     return EXIT_OK if not report.failed else EXIT_REJECTED
 

@@ -32,7 +32,8 @@ def test_slices_export_as_one_demo_per_segment(generated: dict[str, Any], tmp_pa
         assert (seg.op, seg.args) == (truth.op, truth.args)
         assert abs(seg.start - truth.start) <= 10 and abs(seg.end - truth.end) <= 10
     kept = {(s.demo, s.index) for s in sliced.segments}
-    assert len(kept) + len(sliced.rejected) == 2 * 2  # two demos of pick + place_on
+    assert not sliced.rejected and sliced.segmented == 2
+    assert len(kept) + len(sliced.left_out) == 2 * 2  # two demos of pick + place_on
 
     summary = export(sliced.segments, tmp_path / "atomic")
     assert summary.written == len(sliced.segments) and summary.total == summary.written
@@ -109,3 +110,21 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
     assert [e["op"] for e in entries] == ["open"]
     assert main(["batch", str(folder), "-o", str(tmp_path / "out")]) == 1
     assert len(read_manifest(tmp_path / "out" / "manifest.jsonl")) == 1  # resumed, not duplicated
+
+
+def test_task_of_a_demo_file_falls_back_to_the_stored_bddl(tmp_path: Path) -> None:
+    from aas_plan.sim import DemoRecord, write_demo_file
+
+    text = sorted((Path(__file__).parents[1] / "bddl").glob("*.bddl"))[0].read_text()
+    record = DemoRecord(states=np.zeros((2, 3)), actions=np.zeros((2, 7)), model_file="<mujoco/>")
+    moved = write_demo_file(
+        tmp_path / "moved.hdf5",
+        [record],
+        {"bddl_file_name": "/elsewhere/task.bddl", "bddl_file_content": text},
+    )
+    bare = write_demo_file(tmp_path / "bare.hdf5", [record])
+    with DemoFile(moved) as demos:
+        assert demos.task() == ("/elsewhere/task.bddl", text)  # the recorded path is not here
+        assert demos.task("mine.bddl") == ("mine.bddl", None)
+    with DemoFile(bare) as demos, pytest.raises(DemoFileError, match="names no BDDL task"):
+        demos.task()

@@ -32,7 +32,7 @@ class BatchReport:
     @property
     def segmented(self) -> int:
         """Demos whose segmentation Stage III accepted."""
-        return sum(r.demos - sum("/" not in k for k in r.rejected) for r in self.results)
+        return sum(r.segmented for r in self.results)
 
     def table(self) -> str:
         """The paper's summary rows: demos, segments, success rate, mean segments per demo."""
@@ -61,6 +61,12 @@ def _slice(path: str) -> SliceResult | str:
         return f"{type(err).__name__}: {err}"
 
 
+def demo_files(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> list[str]:
+    """Every ``*.hdf5`` under ``folder``, in name order, but none of the dataset's own in ``out``."""
+    inside = Path(out).resolve()
+    return sorted(str(p) for p in Path(folder).rglob("*.hdf5") if inside not in p.resolve().parents)
+
+
 def run_batch(
     folder: str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -69,10 +75,8 @@ def run_batch(
     frames: bool = False,
     progress: Callable[[str, SliceResult | str], None] | None = None,
 ) -> BatchReport:
-    """Slice every ``*.hdf5`` under ``folder`` (``workers`` processes) and export what passes to ``out``."""
-    files = sorted(
-        str(p) for p in Path(folder).rglob("*.hdf5") if Path(out).resolve() not in p.resolve().parents
-    )
+    """Slice every demo file under ``folder`` (``workers`` processes) and export what passes to ``out``."""
+    files = demo_files(folder, out)
     report = BatchReport()
     done: dict[str, SliceResult | str] = {}
     if workers <= 1:

@@ -20,7 +20,7 @@ import numpy as np
 
 from aas_plan._files import atomic_target, default_mode, write_text_atomic
 from aas_plan.datasets.slicing import AtomicSegment
-from aas_plan.sim.demos import DemoFile, DemoFileError
+from aas_plan.sim.demos import DemoFile, DemoFileError, DemoRecord, write_demo_group
 
 HDF5_NAME, MANIFEST_NAME, FRAMES_DIR = "atomic.hdf5", "manifest.jsonl", "frames"
 
@@ -122,24 +122,31 @@ def _append_hdf5(path: Path, segments: list[AtomicSegment], first: int) -> None:
 
 
 def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> int:
-    """One segment as a LIBERO demo: its frames of states, actions and observations."""
+    """One segment as a LIBERO demo: its frames of states, actions and every other per-frame dataset."""
     demo = demos[seg.demo]
     span = slice(seg.start, seg.end + 1)
-    states = np.asarray(demo.states[span])
-    group.create_dataset("states", data=states)
-    for name in demo.names():
-        if name != "states":
-            group.create_dataset(name, data=np.asarray(demo.dataset(name)[span]), compression="gzip")
-    group.attrs["model_file"] = demo.model_xml
-    group.attrs["init_state"] = states[0]
-    group.attrs["num_samples"] = len(states)
-    group.attrs["language_instruction"] = seg.instruction
-    group.attrs["source_file"], group.attrs["source_demo"] = seg.source, seg.demo
-    for key in ("index", "op", "task", "start", "end", "confidence", "verified"):
-        group.attrs[key] = getattr(seg, key)
-    group.attrs["args"] = json.dumps(list(seg.args))
-    group.attrs["key"] = seg.key
-    return len(states)
+    frames = {name: np.asarray(demo.dataset(name)[span]) for name in demo.names()}
+    record = DemoRecord(
+        states=frames.pop("states"),
+        actions=frames.pop("actions"),
+        model_file=demo.model_xml,
+        rewards=frames.pop("rewards", None),
+        dones=frames.pop("dones", None),
+        obs={name[4:]: values for name, values in frames.items() if name.startswith("obs/")},
+        extra={name: values for name, values in frames.items() if not name.startswith("obs/")},
+        attrs={
+            "language_instruction": seg.instruction,
+            "source_file": seg.source,
+            "source_demo": seg.demo,
+            **{
+                key: getattr(seg, key)
+                for key in ("index", "op", "task", "start", "end", "confidence", "verified")
+            },
+            "args": list(seg.args),
+            "key": seg.key,
+        },
+    )
+    return write_demo_group(group, record, compression="gzip")
 
 
 def _write_frames(seg: AtomicSegment, folder: Path, image: str) -> None:

@@ -44,26 +44,25 @@ class AtomicSegment(BaseModel):
 
 @dataclass
 class SliceResult:
-    """Segments of one file, and what was left out (a demo, or ``demo/step``), with why."""
+    """Segments of one file; the demos whose segmentation was rejected, and the segments left
+    out (``demo_i/k``) for failing verification, each with why."""
 
     source: str
     segments: list[AtomicSegment] = field(default_factory=list)
     rejected: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    left_out: dict[str, tuple[str, ...]] = field(default_factory=dict)
     demos: int = 0
+
+    @property
+    def segmented(self) -> int:
+        """Demos whose segmentation Stage III accepted."""
+        return self.demos - len(self.rejected)
 
 
 def demo_scene(demos: DemoFile, bddl: str | os.PathLike[str] | None = None) -> Scene:
-    """The task of a demo file: ``bddl`` if given, else its ``bddl_file_name`` (or, when that
-    path does not exist here, the BDDL text LIBERO stores beside it)."""
-    if bddl is not None:
-        return load_bddl(bddl)
-    attrs = demos.attrs
-    source, content = attrs.get("bddl_file_name"), attrs.get("bddl_file_content")
-    if source and Path(str(source)).exists():
-        return load_bddl(str(source))
-    if isinstance(content, str) and "(define" in content:
-        return parse_bddl(content, str(source or demos.path))
-    raise DemoFileError(f"{demos.path}: the file names no readable BDDL task (bddl_file_name); pass one")
+    """The task of a demo file: ``bddl`` if given, else the one the file records (`DemoFile.task`)."""
+    name, text = demos.task(bddl)
+    return parse_bddl(text, name) if text is not None else load_bddl(name)
 
 
 def slice_file(
@@ -74,7 +73,7 @@ def slice_file(
 ) -> SliceResult:
     """Plan → segment → validate → verify every demo of ``path``. A demo whose segmentation is
     rejected gives no segments; with ``verified_only``, a segment whose own pre/postconditions
-    fail on the replayed states is left out (and listed in ``rejected`` as ``demo_i/k``)."""
+    fail on the replayed states is left out (and listed in ``left_out`` as ``demo_i/k``)."""
     segmenter = segmenter or StateSegmenter()
     result = SliceResult(os.fspath(path))
     with DemoFile(path) as demos:
@@ -95,7 +94,7 @@ def slice_file(
             }
             for i, (s, step) in enumerate(zip(seg.segments, found.steps, strict=True)):
                 if verified_only and failing[i]:
-                    result.rejected[f"{demo.demo_id}/{i}"] = (f"{step}: not verified", *failing[i])
+                    result.left_out[f"{demo.demo_id}/{i}"] = (f"{step}: not verified", *failing[i])
                     continue
                 result.segments.append(
                     AtomicSegment(

@@ -160,6 +160,21 @@ class DemoFile:
     def __len__(self) -> int:
         return len(self.demo_ids)
 
+    def task(self, bddl: str | os.PathLike[str] | None = None) -> tuple[str, str | None]:
+        """Where the file's task is: ``(path, None)`` to read from disk — ``bddl`` if given, else
+        the recorded ``bddl_file_name`` — or ``(name, text)`` when that path is not on this
+        machine but the file stores the BDDL text (``bddl_file_content``)."""
+        if bddl is not None:
+            return os.fspath(bddl), None
+        attrs = self.attrs
+        source, content = attrs.get("bddl_file_name"), attrs.get("bddl_file_content")
+        stored = content if isinstance(content, str) and "(define" in content else None
+        if source and (stored is None or Path(str(source)).exists()):
+            return str(source), None
+        if stored is not None:
+            return str(source or self.path), stored
+        raise DemoFileError(f"{self.path}: the file names no BDDL task (bddl_file_name)")
+
 
 @dataclass
 class DemoRecord:
@@ -172,6 +187,8 @@ class DemoRecord:
     dones: np.ndarray | None = None
     obs: Mapping[str, np.ndarray] = field(default_factory=dict)
     attrs: Mapping[str, Any] = field(default_factory=dict)
+    #: Any other per-frame datasets, by path in the demo group (``robot_states`` …).
+    extra: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
 def write_demo_file(
@@ -186,24 +203,29 @@ def write_demo_file(
         total = 0
         count = 0
         for i, demo in enumerate(demos):
-            group = data.create_group(f"demo_{i}")
-            states = np.asarray(demo.states, dtype=np.float64)
-            group.create_dataset("states", data=states)
-            group.create_dataset("actions", data=np.asarray(demo.actions, dtype=np.float64))
-            for name, values in (("rewards", demo.rewards), ("dones", demo.dones)):
-                if values is not None:
-                    group.create_dataset(name, data=np.asarray(values))
-            for name, values in demo.obs.items():
-                group.create_dataset(f"obs/{name}", data=np.asarray(values))
-            group.attrs["model_file"] = demo.model_file
-            group.attrs["num_samples"] = len(states)
-            group.attrs["init_state"] = states[0]
-            for key, value in demo.attrs.items():
-                group.attrs[key] = json.dumps(value) if isinstance(value, dict | list) else value
-            total += len(states)
+            total += write_demo_group(data.create_group(f"demo_{i}"), demo)
             count += 1
         data.attrs["num_demos"] = count
         data.attrs["total"] = total
         for key, value in (attrs or {}).items():
             data.attrs[key] = json.dumps(value) if isinstance(value, dict) else value
     return Path(path)
+
+
+def write_demo_group(group: h5py.Group, demo: DemoRecord, compression: str | None = None) -> int:
+    """One demo into an open ``data/demo_<i>`` group, as LIBERO lays it out; returns its frames.
+    Dict and list values in ``demo.attrs`` are stored as JSON."""
+    states = np.asarray(demo.states, dtype=np.float64)
+    group.create_dataset("states", data=states)
+    group.create_dataset("actions", data=np.asarray(demo.actions, dtype=np.float64), compression=compression)
+    per_frame = {"rewards": demo.rewards, "dones": demo.dones, **demo.extra}
+    per_frame.update({f"obs/{name}": values for name, values in demo.obs.items()})
+    for name, values in per_frame.items():
+        if values is not None:
+            group.create_dataset(name, data=np.asarray(values), compression=compression)
+    group.attrs["model_file"] = demo.model_file
+    group.attrs["num_samples"] = len(states)
+    group.attrs["init_state"] = states[0]
+    for key, value in demo.attrs.items():
+        group.attrs[key] = json.dumps(value) if isinstance(value, dict | list) else value
+    return len(states)
