@@ -18,7 +18,7 @@ $(CORE): pyproject.toml | $(BIN)/python
 	touch $@
 
 $(TEST): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames,ray,notebooks]'
 	touch $@ $(CORE)
 
 demo: $(CORE)
@@ -50,6 +50,7 @@ bench: $(TEST)
 	$(BIN)/python benchmarks/verify.py
 	$(BIN)/python benchmarks/generate.py --seeds 10 --workers 2 --out .bench-demos
 	$(BIN)/python benchmarks/segment.py .bench-demos
+	$(BIN)/python benchmarks/scale.py --ray
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -107,6 +107,16 @@ def _scene_or_exit(path: str, strict: bool = False) -> Scene | None:
     return scene
 
 
+def _emit_json(data: object, output: str | None) -> None:
+    """JSON to stdout, or written atomically to ``output`` (and say so)."""
+    text = json.dumps(data, indent=2) + "\n"
+    if output:
+        write_text_atomic(output, text)
+        print(f"wrote {output}")
+    else:
+        sys.stdout.write(text)
+
+
 def cmd_domain(args: argparse.Namespace) -> int:
     """``aas-plan domain [--hddl]``: the PDDL (or HDDL) domain generated from the schema."""
     text = hddl_domain_text(LIBERO_HTN) if args.hddl else domain_text(LIBERO_SCHEMA)
@@ -171,8 +181,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if isinstance(result, NoPlan):
         _print_err(f"{args.file}: no plan: {result.message}")
         return EXIT_NO_PLAN
-    if args.json:
-        print(json.dumps(result.to_json_dict(), indent=2))
+    if args.json or args.output:
+        _emit_json(result.to_json_dict(), args.output)
         return EXIT_OK
     print(
         f'{scene.problem}: "{scene.language}" ({result.planner}, {len(result)} steps, '
@@ -375,7 +385,7 @@ def cmd_segment(args: argparse.Namespace) -> int:
                 result = segmenter.segment(demos[demo_id], scene, found)
                 if isinstance(result, Segmentation):
                     results.append(json.loads(result.model_dump_json()))
-                    if not args.json:
+                    if not (args.json or args.output):
                         print(
                             f"{demo_id}: "
                             + "  ".join(
@@ -386,19 +396,20 @@ def cmd_segment(args: argparse.Namespace) -> int:
                 else:
                     rejected += 1
                     results.append({"demo": demo_id, "rejected": list(result.reasons)})
-                    if not args.json:
+                    if not (args.json or args.output):
                         print(str(result))
     except (DemoFileError, SimError, KeyError) as err:
         _print_err(f"error: {err}")
         return EXIT_BAD_INPUT
-    if args.json:
-        print(json.dumps(results if len(results) != 1 else results[0], indent=2))
+    if args.json or args.output:
+        _emit_json(results if len(results) != 1 else results[0], args.output)
     return EXIT_REJECTED if rejected else EXIT_OK
 
 
 def cmd_batch(args: argparse.Namespace) -> int:
-    """``aas-plan batch DIR -o OUT [--workers N]``: slice every demo file of DIR into the dataset OUT."""
-    from aas_plan.datasets.batch import demo_files, run_batch
+    """``aas-plan batch DIR -o OUT [--workers N] [--backend process|ray]``: slice every demo file of DIR
+    into the dataset OUT."""
+    from aas_plan.datasets.batch import BackendError, demo_files, run_batch
 
     if not Path(args.folder).is_dir():
         _print_err(f"{args.folder}: error: not a folder")
@@ -410,14 +421,19 @@ def cmd_batch(args: argparse.Namespace) -> int:
             print(f"\r{path}: skipped: {result}", file=sys.stderr)
         bar.step(not isinstance(result, str))
 
-    report = run_batch(
-        args.folder,
-        args.output,
-        workers=args.workers,
-        min_confidence=args.min_confidence,
-        frames=args.frames,
-        progress=progress,
-    )
+    try:
+        report = run_batch(
+            args.folder,
+            args.output,
+            workers=args.workers,
+            min_confidence=args.min_confidence,
+            frames=args.frames,
+            progress=progress,
+            backend=args.backend,
+        )
+    except BackendError as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
     print(report.table())
     return EXIT_OK if not report.failed else EXIT_REJECTED
 
@@ -458,6 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tree", action="store_true", help="with --planner htn: print the task tree")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
+    p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan's JSON here")
     p.set_defaults(run=cmd_plan)
 
     p = sub.add_parser("validate", help="Stage III: check a segmentation against its plan")
@@ -515,6 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
     p.add_argument("--demo", help="one demo group (default: every demo)")
     p.add_argument("--json", action="store_true", help="print segmentations as JSON")
+    p.add_argument("-o", "--output", metavar="SEG.json", help="write the segmentations' JSON here")
     p.set_defaults(run=cmd_segment)
 
     p = sub.add_parser("batch", help="plan, segment, validate, verify and export every demo file of a folder")
@@ -523,6 +541,12 @@ def build_parser() -> argparse.ArgumentParser:
         "-o", "--output", metavar="OUT", required=True, help="the dataset folder (resumed if there)"
     )
     p.add_argument("--workers", type=int, default=1, metavar="N")
+    p.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="worker processes (default) or Ray tasks (a local Ray cluster unless one is joined)",
+    )
     p.add_argument("--min-confidence", type=float, default=0.0, metavar="C")
     p.add_argument(
         "--frames", action="store_true", help="also write per-segment frame folders (needs images)"

@@ -112,6 +112,42 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
     assert len(read_manifest(tmp_path / "out" / "manifest.jsonl")) == 1  # resumed, not duplicated
 
 
+@pytest.mark.libero
+@pytest.mark.slow
+def test_ray_backend_gives_the_process_backends_dataset(
+    generated: dict[str, Any], ray: Any, tmp_path: Path
+) -> None:
+    """On a real local Ray cluster (``ray.init()``): same segments as the worker processes, the bad file
+    reported by the Ray task and skipped."""
+    import shutil
+
+    from aas_plan.datasets.batch import run_batch
+
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    for name in ("bowl", "drawer"):
+        shutil.copy(generated[name][1].path, folder / f"{name}.hdf5")
+    (folder / "broken.hdf5").write_bytes(b"not hdf5")
+    seen: list[str] = []
+    on_ray = run_batch(
+        folder, tmp_path / "ray", workers=2, backend="ray", progress=lambda p, r: seen.append(p)
+    )
+    local = run_batch(folder, tmp_path / "local", workers=1)
+    assert sorted(seen) == sorted(str(p) for p in folder.glob("*.hdf5"))
+    assert list(on_ray.failed) == [str(folder / "broken.hdf5")] == list(local.failed)
+    assert not ray.is_initialized()  # the local cluster it started is shut down again
+    rows = read_manifest(tmp_path / "ray" / "manifest.jsonl")
+    assert rows == read_manifest(tmp_path / "local" / "manifest.jsonl")
+    assert len(rows) == on_ray.segments > 0
+
+
+def test_an_unknown_backend_is_a_clear_error(tmp_path: Path) -> None:
+    from aas_plan.datasets.batch import BackendError, run_batch
+
+    with pytest.raises(BackendError, match="expected one of process, ray"):
+        run_batch(tmp_path, tmp_path / "out", backend="dask")  # type: ignore[arg-type]
+
+
 def test_task_of_a_demo_file_falls_back_to_the_stored_bddl(tmp_path: Path) -> None:
     from aas_plan.sim import DemoRecord, write_demo_file
 

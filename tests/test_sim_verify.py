@@ -180,3 +180,38 @@ def test_abstract_trace_matches_the_plans_states(
     expected = plan_states(scene, result, universe | {("opened", "wooden_cabinet_1_middle_region")})
     for seen, planned in zip(observed, expected, strict=True):
         assert seen == planned, (sorted(seen - planned), sorted(planned - seen))
+
+
+def test_a_table_zone_precondition_allows_the_settling_offset(
+    drawer_demo: Path, libero_task: Callable[[str, str], Path]
+) -> None:
+    """LIBERO never checks ``:init`` atoms and objects settle up to ~1 cm outside their 2 cm zone;
+    as a precondition ``at(o, zone)`` allows ZONE_SETTLE_SLACK, as an effect On stays LIBERO's."""
+    from aas_plan.domain import scene_problem
+    from aas_plan.sim.verify import ZONE_SETTLE_SLACK, SchemaFacts
+
+    scene = _scene(libero_task(*TASK))
+    with DemoFile(drawer_demo) as demos:
+        demo = demos["demo_0"]
+        rp = Replay.from_demo(demo, scene)
+        state = demo.states_at([0])[0].copy()
+    facts = SchemaFacts(rp, scene_problem(scene))
+    obj, zone = "akita_black_bowl_1", "main_table_akita_black_bowl_region"
+    rp.set_state(state)
+    site = rp.model.site(zone).id
+    half = float(rp.model.site_size[site][0])
+    x = 1 + rp.model.jnt_qposadr[rp.model.joint(f"{obj}_joint0").id]
+    centred = state.copy()
+    centred[x] += rp.data.site_xpos[site][0] - rp.data.body(f"{obj}_main").xpos[0]
+    seen = {}
+    for off in (0.0, half + ZONE_SETTLE_SLACK / 2, half + 2 * ZONE_SETTLE_SLACK):
+        moved = centred.copy()
+        moved[x] += off
+        rp.set_state(moved)
+        seen[off] = (rp.holds("on", obj, zone), facts.holds(("at", obj, zone), precondition=True))
+    offsets = sorted(seen)
+    assert seen[offsets[0]] == (True, True)  # in the zone: both readings agree
+    assert seen[offsets[1]] == (False, True)  # just outside: LIBERO says no, the task's placement yes
+    assert seen[offsets[2]] == (False, False)  # moved away: neither
+    rp.set_state(state)
+    assert facts.holds(("on", obj, zone)) == rp.holds("on", obj, zone)  # effects keep LIBERO's On

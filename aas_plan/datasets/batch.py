@@ -1,13 +1,16 @@
 """Plan → segment → validate → verify → export over every demonstration file of a folder, in
-worker processes. A file that cannot be read is reported and skipped; the batch goes on."""
+worker processes or on a Ray cluster. A file that cannot be read is reported and skipped; the batch
+goes on."""
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.slicing import SliceResult, slice_file
@@ -20,6 +23,12 @@ class BatchReport:
     results: list[SliceResult] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     export: ExportSummary | None = None
+    slice_seconds: float = 0.0  # wall time of plan → segment → validate → verify over all files
+    export_seconds: float = 0.0
+
+    @property
+    def frames(self) -> int:
+        return sum(r.frames for r in self.results)
 
     @property
     def demos(self) -> int:
@@ -44,6 +53,10 @@ class BatchReport:
             ("segments", str(self.segments)),
             ("segmentation success", f"{rate:.1%}"),
             ("mean segments per demo", f"{mean:.2f}"),
+            (
+                "sliced in",
+                f"{self.slice_seconds:.1f} s ({self.frames / max(self.slice_seconds, 1e-9):.0f} frames/s)",
+            ),
         ]
         if self.export is not None:
             rows.append(("exported", f"{self.export.written} new, {self.export.total} in the dataset"))
@@ -54,17 +67,60 @@ def _slice(path: str) -> SliceResult | str:
     """One file in a worker; an error comes back as its message, never as a dead worker."""
     import warnings
 
-    warnings.simplefilter("ignore")
-    try:
-        return slice_file(path)
-    except Exception as err:
-        return f"{type(err).__name__}: {err}"
+    with warnings.catch_warnings():  # the BDDL's warnings are LIBERO's quirks, not this file's fault
+        warnings.simplefilter("ignore")
+        try:
+            return slice_file(path)
+        except Exception as err:
+            return f"{type(err).__name__}: {err}"
 
 
 def demo_files(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> list[str]:
     """Every ``*.hdf5`` under ``folder``, in name order, but none of the dataset's own in ``out``."""
     inside = Path(out).resolve()
     return sorted(str(p) for p in Path(folder).rglob("*.hdf5") if inside not in p.resolve().parents)
+
+
+Backend = Literal["process", "ray"]
+BACKENDS: tuple[Backend, ...] = ("process", "ray")
+
+
+class BackendError(RuntimeError):
+    """The chosen backend cannot run here (unknown, or its package is not installed)."""
+
+
+def _in_processes(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult | str]]:
+    """Slice the files in this process (one worker) or a process pool, yielding as each finishes."""
+    if workers <= 1:
+        for path in files:
+            yield path, _slice(path)
+        return
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = {pool.submit(_slice, path): path for path in files}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+def _on_ray(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult | str]]:
+    """Slice the files as Ray tasks: on the cluster already joined, else on a local one of
+    ``workers`` CPUs started here (and shut down at the end)."""
+    try:
+        import ray
+    except ImportError as err:
+        raise BackendError("the ray backend needs Ray: pip install 'aas_plan[ray]'") from err
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(_slice)
+        pending = {task.remote(path): path for path in files}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            path = pending.pop(ready[0])
+            yield path, ray.get(ready[0])
+    finally:
+        if started:
+            ray.shutdown()
 
 
 def run_batch(
@@ -74,29 +130,30 @@ def run_batch(
     min_confidence: float = 0.0,
     frames: bool = False,
     progress: Callable[[str, SliceResult | str], None] | None = None,
+    backend: Backend = "process",
 ) -> BatchReport:
-    """Slice every demo file under ``folder`` (``workers`` processes) and export what passes to ``out``."""
+    """Slice every demo file under ``folder`` on ``workers`` processes (``backend="process"``) or Ray
+    tasks (``backend="ray"``) and export what passes to ``out``."""
+    if backend not in BACKENDS:
+        raise BackendError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     files = demo_files(folder, out)
     report = BatchReport()
     done: dict[str, SliceResult | str] = {}
-    if workers <= 1:
-        for path in files:
-            done[path] = _slice(path)
-            if progress:
-                progress(path, done[path])
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_slice, path): path for path in files}
-            for future in as_completed(futures):
-                done[futures[future]] = future.result()
-                if progress:
-                    progress(futures[future], done[futures[future]])
+    run = _on_ray if backend == "ray" else _in_processes
+    start = time.perf_counter()
+    for path, result in run(files, workers):
+        done[path] = result
+        if progress:
+            progress(path, result)
     for path in files:  # in file order, so the dataset's order does not depend on the workers
         result = done[path]
         if isinstance(result, str):
             report.failed[path] = result
         else:
             report.results.append(result)
+    report.slice_seconds = time.perf_counter() - start
     segments = [s for r in report.results for s in r.segments]
+    start = time.perf_counter()
     report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
+    report.export_seconds = time.perf_counter() - start
     return report

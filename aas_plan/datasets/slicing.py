@@ -52,6 +52,7 @@ class SliceResult:
     rejected: dict[str, tuple[str, ...]] = field(default_factory=dict)
     left_out: dict[str, tuple[str, ...]] = field(default_factory=dict)
     demos: int = 0
+    frames: int = 0  # over all demos read
 
     @property
     def segmented(self) -> int:
@@ -83,6 +84,7 @@ def slice_file(
             raise DemoFileError(f"{path}: {scene.task_name} has no plan: {found.message}")
         for demo in demos:
             result.demos += 1
+            result.frames += demo.T
             replay = Replay.from_demo(demo, scene)
             seg = segmenter.segment(demo, scene, found, replay=replay)
             if not isinstance(seg, Segmentation):

@@ -233,15 +233,21 @@ class Replay:
         low[2] -= IN_Z_SLACK
         return float(np.min(np.minimum(p - low, high - p)))
 
-    def _on_margin(self, x: int, region: _Region) -> float:
-        """How far x's origin lies inside On's window above a region (LIBERO §2.4), > 0 inside."""
+    def _on_margin(self, x: int, region: _Region, xy_slack: float = 0.0) -> float:
+        """How far x's origin lies inside On's window above a region (LIBERO §2.4), > 0 inside;
+        ``xy_slack`` grows the window's x and y half-extents."""
         p = self._pos(x)
         c = self.data.site_xpos[region.site]
         rot = self.data.site_xmat[region.site].reshape(3, 3)
         s = self.model.site_size[region.site]
         d = rot @ (p - c)  # LIBERO multiplies by site_xmat itself (not its transpose)
         return float(
-            min(s[0] - abs(d[0]), s[1] - abs(d[1]), d[2] - (s[2] - ON_Z_BELOW), s[2] + ON_Z_ABOVE - d[2])
+            min(
+                s[0] + xy_slack - abs(d[0]),
+                s[1] + xy_slack - abs(d[1]),
+                d[2] - (s[2] - ON_Z_BELOW),
+                s[2] + ON_Z_ABOVE - d[2],
+            )
         )
 
     def _in(self, x: int, region: _Region) -> bool:
@@ -322,6 +328,14 @@ class Replay:
             return None
         x, region = self._entity(args[0]), self._regions[args[1]]
         return self._in_margin(x, region) if pred == "in" else self._on_margin(x, region)
+
+    def rests_in_zone(self, name: str, zone: str, xy_slack: float) -> bool | None:
+        """For a workspace zone (a table area, LIBERO's TargetZone): On with the zone's x/y
+        half-extents grown by ``xy_slack``. None when ``zone`` is a fixture's region."""
+        region = self._regions.get(zone)
+        if region is None or region.parent is not None:
+            return None
+        return self._on_margin(self._entity(name), region, xy_slack) > 0
 
     # -- tables --------------------------------------------------------------------------------
 

@@ -11,6 +11,12 @@ LIBERO leaves a drawer or knob that its ``:init`` does not mention at q = 0, whi
 Open nor Close (Close needs q > 0) and neither TurnOn nor TurnOff. So as a *precondition*,
 ``closed(u)`` is read as "not Open" and ``turned_off(u)`` as "not TurnOn" (what the planner's
 closed world means); as an *effect* they are LIBERO's Close and TurnOff, which goals use.
+
+LIBERO's ``:init`` atoms only steer where reset places things; it never checks them, and objects
+come to rest up to ~1 cm outside their 2 cm table zone (on libero_goal and libero_10 from LIBERO's
+own init states, 281 of 660 ``(on obj zone)`` init atoms are false by LIBERO's On at frame 0). So as
+a *precondition*, ``at``/``on`` of an object and a table zone allow ``ZONE_SETTLE_SLACK`` beyond
+the zone's box in x and y: "it lies where the task put it". As an effect or goal, On is LIBERO's.
 """
 
 from __future__ import annotations
@@ -39,6 +45,9 @@ _DIRECT = {
     "turned_off": "turnoff",
 }
 OBSERVABLE = (*_DIRECT, "at", "clear", "accessible")
+#: How far (m) beyond a table zone's box an object may rest and, as a precondition, still be
+#: "at" it: twice the largest settling offset measured (0.98 cm; see the module docstring).
+ZONE_SETTLE_SLACK = 0.02
 #: As preconditions, these are read as "not the opposite" (see the module docstring).
 _NOT_THE_OTHER = {"closed": "open", "turned_off": "turnon"}
 
@@ -132,6 +141,10 @@ class SchemaFacts:
         rp = self.replay
         if precondition and pred in _NOT_THE_OTHER:
             return not rp.holds(_NOT_THE_OTHER[pred], *args)
+        if precondition and pred in ("at", "on"):
+            settled = rp.rests_in_zone(args[0], args[1], ZONE_SETTLE_SLACK)
+            if settled is not None:
+                return settled
         if pred in _DIRECT:
             return rp.holds(_DIRECT[pred], *args)
         if pred == "at":
