@@ -4,7 +4,8 @@ Every ```python block runs and prints what its comments say; a ```py block is an
 that needs data the docs cannot ship (a recorded demo file) and is exercised by the tests named in
 it instead. Every ```console block is a shell session of ``$ aas-plan …`` commands, run in order in
 one scratch folder holding this repository's ``bddl/``; each must exit 0 and print the lines shown
-(a line ``…`` stands for any lines, a ``…`` within a line for any text)."""
+(a line ``…`` stands for any lines, a ``…`` within a line for any text). A ```sh block is a
+usage synopsis with placeholders (``FILE.bddl``); docs/cli.md runs every subcommand for real."""
 
 from __future__ import annotations
 

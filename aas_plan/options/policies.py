@@ -54,16 +54,16 @@ def _pinch(
     center: np.ndarray,
     half_open: float = 0.04,
     flip: bool = False,
-    **grasp_options: object,
+    clearance: float = CLEARANCE,
 ) -> Generator[Action, None, bool]:
     """Approach from above, descend and close the fingers on ``geoms`` (a grasp planned on the
-    current height map; ``grasp_options`` go to `plan_grasp`). False when the fingers were
+    current height map, ``clearance`` kept round the fingers). False when the fingers were
     stopped on the way down (they did not close then)."""
     arm, m, d = w.arm, w.model, w.data
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
     hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
-    grasp = plan_grasp(hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, **grasp_options)  # type: ignore[arg-type]
+    grasp = plan_grasp(hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, clearance=clearance)
     yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm)
     log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
