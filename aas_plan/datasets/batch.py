@@ -98,7 +98,10 @@ def _in_processes(files: list[str], workers: int) -> Iterator[tuple[str, SliceRe
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = {pool.submit(_slice, path): path for path in files}
         for future in as_completed(futures):
-            yield futures[future], future.result()
+            try:
+                yield futures[future], future.result()
+            except Exception as err:  # the worker itself died (a crash in native code, memory)
+                yield futures[future], f"worker failed: {type(err).__name__}: {err}"
 
 
 def _on_ray(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult | str]]:
@@ -117,7 +120,11 @@ def _on_ray(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult |
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             path = pending.pop(ready[0])
-            yield path, ray.get(ready[0])
+            try:
+                result = ray.get(ready[0])
+            except Exception as err:  # the Ray worker itself died
+                result = f"worker failed: {type(err).__name__}: {err}"
+            yield path, result
     finally:
         if started:
             ray.shutdown()

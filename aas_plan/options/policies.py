@@ -63,7 +63,9 @@ def _pinch(
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
     hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
-    grasp = plan_grasp(hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, clearance=clearance)
+    grasp = plan_grasp(
+        hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, clearance=clearance
+    )
     yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm)
     log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
