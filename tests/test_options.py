@@ -251,3 +251,19 @@ def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:
     )
     for path in (text, demo):
         assert path.stat().st_mode & 0o777 == default_mode()
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+@pytest.mark.parametrize("init", [5, 7])
+def test_a_carry_near_full_stretch_comes_in_slowly(
+    init: int, libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """From LIBERO's init states 5 and 7 the plate lies near the arm's full stretch; a fast carry
+    overshot it into a straight elbow that OSC could not pull back from, and the bowl was dropped
+    off the plate (both failed before). Judged by LIBERO's own success check."""
+    from aas_plan.options.generate import generate
+
+    task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
+    report = generate(task, 1, tmp_path / "demo.hdf5", seed=init)
+    assert report.successes == 1, report.failures

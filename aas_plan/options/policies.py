@@ -27,6 +27,7 @@ LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window ov
 RETREAT = 0.07  # rise this much after letting go
 DESCENT = 0.015  # requested step (m) on the way down to a grasp: slow enough to stay on line
 DROP = 0.012  # release a carried object this far above its support
+FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
 
 
@@ -154,7 +155,18 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     clear = top if top is not None else support[best]
     travel = max(grip[2], release_z + 0.04, clear - bottom + 0.03)
     yield from _rise_to(w, travel, yaw, CLOSE)
-    yield from move(arm, np.array([*grip_xy, travel]), yaw, CLOSE, tol=0.01, settle=True)
+    above = np.array([*grip_xy, travel])
+    base_xy = np.array(d.xpos[m.body("robot0_base").id][:2])
+    if np.linalg.norm(grip_xy - base_xy) > FAR_REACH:
+        # near the arm's full stretch an overshoot straightens the elbow, and OSC cannot pull back
+        # out of that: stop short, then come in slowly
+        way = above - arm.pos
+        way[2] = 0.0
+        short = above - way / max(float(np.linalg.norm(way)), 1e-9) * min(0.06, float(np.linalg.norm(way)))
+        yield from move(arm, short, yaw, CLOSE, tol=0.015)
+        yield from move(arm, above, yaw, CLOSE, tol=0.01, max_step=0.015, settle=True)
+    else:
+        yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
     yield from move(arm, np.array([*grip_xy, release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
