@@ -19,7 +19,7 @@ import shutil
 import sys
 import tempfile
 import warnings
-from itertools import cycle
+from itertools import cycle, islice
 from pathlib import Path
 
 import h5py
@@ -58,7 +58,7 @@ def _replicate(sources: list[Path], folder: Path, demos: int) -> tuple[int, int]
             groups += [(src, name, int(f["data"][name].attrs["num_samples"])) for name in f["data"]]
     by_source: dict[Path, list[tuple[str, int]]] = {}
     written = frames = 0
-    for (src, name, length), _ in zip(cycle(groups), range(demos), strict=False):
+    for src, name, length in islice(cycle(groups), demos):
         by_source.setdefault(src, []).append((name, length))
     for src, chosen in by_source.items():
         with h5py.File(src, "r") as f:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import pytest
 
@@ -15,11 +15,15 @@ ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = sorted((ROOT / "bddl").glob("*.bddl"))
 
 
-def _need_libero(reason: str) -> None:
-    # `make test` sets AAS_REQUIRE_LIBERO=1: there a missing LIBERO fails, it is never skipped.
+def _missing(extra: str, reason: str) -> NoReturn:
+    # `make test` sets AAS_REQUIRE_LIBERO=1: there a missing extra fails, it is never skipped.
     if os.environ.get("AAS_REQUIRE_LIBERO") == "1":
-        pytest.fail(f"LIBERO is required here but missing: {reason}")
-    pytest.skip(f"LIBERO not installed: {reason}")
+        pytest.fail(f"the {extra} extra is required here but missing: {reason}")
+    pytest.skip(f"the {extra} extra is not installed: {reason}")
+
+
+def _need_libero(reason: str) -> NoReturn:
+    _missing("libero", reason)
 
 
 def need_extra(module: str, extra: str) -> Any:
@@ -27,9 +31,7 @@ def need_extra(module: str, extra: str) -> Any:
     try:
         return __import__(module)
     except ImportError as err:
-        if os.environ.get("AAS_REQUIRE_LIBERO") == "1":
-            pytest.fail(f"the {extra} extra is required here but missing: {err}")
-        pytest.skip(f"the {extra} extra is not installed: {err}")
+        _missing(extra, str(err))
 
 
 @pytest.fixture(scope="session")

@@ -179,7 +179,8 @@ def literal_checks(lits: Sequence[Lit], binding: dict[str, str]) -> list[tuple[F
     return [(ground(lit, binding), lit.positive) for lit in lits]
 
 
-def _show(fact: Fact) -> str:
+def fact_text(fact: Fact) -> str:
+    """``pred(a, b)``: how a report names a fact (`AtomCheck.atom`)."""
     return f"{fact[0]}({', '.join(fact[1:])})"
 
 
@@ -205,13 +206,14 @@ def verify(
         replay.set_state(demo.states_at([seg.start])[0])
         pre = tuple(
             AtomCheck(
-                _show(ground(x, binding)), x.positive, facts.holds(ground(x, binding), precondition=True)
+                fact_text(ground(x, binding)), x.positive, facts.holds(ground(x, binding), precondition=True)
             )
             for x in pre_lits
         )
         replay.set_state(demo.states_at([seg.end])[0])
         effects = tuple(
-            AtomCheck(_show(ground(x, binding)), value, facts.holds(ground(x, binding))) for x, value in post
+            AtomCheck(fact_text(ground(x, binding)), value, facts.holds(ground(x, binding)))
+            for x, value in post
         )
         checks.append(SegmentCheck(i, f"{seg.op}({', '.join(seg.args)})", seg.start, seg.end, pre, effects))
     replay.set_state(demo.states_at([demo.T - 1])[0])
