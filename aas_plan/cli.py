@@ -184,8 +184,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.json or args.output:
         _emit_json(result.to_json_dict(), args.output)
         return EXIT_OK
+    steps = f"{len(result)} step{'' if len(result) == 1 else 's'}"
     print(
-        f'{scene.problem}: "{scene.language}" ({result.planner}, {len(result)} steps, '
+        f'{scene.problem}: "{scene.language}" ({result.planner}, {steps}, '
         f"{'valid' if result.valid else 'INVALID: ' + str(result.validation.reason)})"
     )
     for i, step in enumerate(result.steps, start=1):

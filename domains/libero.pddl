@@ -23,6 +23,8 @@
     (openable ?u - thing)
     (door_of ?u - thing ?c - thing)
     (switchable ?u - thing)
+    (slides ?o - movable)
+    (zone ?r - region)
   )
   (:action pick
     :parameters (?o - movable ?l - thing)
@@ -68,6 +70,25 @@
       (at ?o ?c)
       (hand_empty)
       (not (grasped ?o))
+    )
+  )
+  (:action push
+    :parameters (?o - movable ?f - region ?t - region)
+    :precondition (and
+      (hand_empty)
+      (slides ?o)
+      (at ?o ?f)
+      (clear ?o)
+      (zone ?f)
+      (zone ?t)
+    )
+    :effect (and
+      (on ?o ?t)
+      (at ?o ?t)
+      (clear ?f)
+      (not (at ?o ?f))
+      (not (on ?o ?f))
+      (not (clear ?t))
     )
   )
   (:action open

@@ -59,6 +59,15 @@ def test_htn_plans_match_optimal_classical_plans(classical_plans: dict[Path, Pla
     assert not disagreements, disagreements
 
 
+@pytest.mark.libero
+def test_a_plate_is_pushed_not_picked(libero_task: Callable[[str, str], Path]) -> None:
+    tree = _tree(_load(libero_task("libero_goal", "push_the_plate_to_the_front_of_the_stove")))
+    assert _outline(tree) == [
+        "put_on(plate_1, main_table_stove_front_region) put_on_by_pushing",
+        "  push(plate_1, main_table_plate_region, main_table_stove_front_region)",
+    ]
+
+
 def test_tree_bowl_into_closed_drawer_then_close() -> None:
     """The goal lists Close before In: the decomposer still puts the bowl in first."""
     tree = _tree(load_bddl(ROOT / "bddl" / "kitchen_bowl_in_drawer.bddl"))

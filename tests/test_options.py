@@ -16,6 +16,7 @@ from aas_plan import LIBERO_SCHEMA, BDDLWarning, load_bddl, plan
 from aas_plan.bddl.model import Scene
 from aas_plan.options.generate import GenerationReport
 from aas_plan.options.geometry import HeightMap, plan_grasp
+from aas_plan.options.pushing import plan_push
 from aas_plan.planning.result import Plan
 from aas_plan.segments import compare, validate
 from aas_plan.segments.model import Segmentation
@@ -236,6 +237,64 @@ def test_close_swings_the_microwave_door_shut(libero_task: Callable[[str, str], 
         assert frames <= LIBERO_SCHEMA.operator("close").duration.max_frames
     finally:
         env.close()
+
+
+def _table(obstacles: list[tuple[float, float, float, float, float]]) -> HeightMap:
+    """A 60 × 60 cm table top at 0 with boxes (x0, y0, x1, y1, height) on it, 1 cm cells."""
+    xs = np.arange(-0.3, 0.3001, 0.01)
+    gx, gy = np.meshgrid(xs, xs, indexing="ij")
+    height = np.zeros_like(gx)
+    for x0, y0, x1, y1, top in obstacles:
+        height[(gx >= x0) & (gx <= x1) & (gy >= y0) & (gy <= y1)] = top
+    return HeightMap(xs, xs, height, np.zeros_like(gx, dtype=bool))
+
+
+def test_push_goes_straight_over_a_clear_table() -> None:
+    aims = np.array([[0.0, 0.15], [0.0, 0.2]])
+    way = plan_push(_table([]), np.array([0.0, -0.15]), 0.07, 0.0, aims, base=np.array([-0.5, 0.0]))
+    assert len(way) == 1 and np.allclose(way[0], aims[0])  # the nearer aim, no detour
+
+
+def test_push_goes_round_a_box_in_the_way() -> None:
+    """A 2 cm box (something the plate would shove) straddles the straight line: the path
+    detours, and every point of it keeps the plate's disc off the box."""
+    box = (-0.04, -0.03, 0.04, 0.03, 0.02)
+    start, aim = np.array([0.0, -0.18]), np.array([[0.0, 0.18]])
+    way = plan_push(_table([box]), start, 0.07, 0.0, aims=aim, base=np.array([-0.5, 0.0]))
+    assert len(way) == 2 and np.allclose(way[-1], aim[0])
+    points = np.concatenate([np.linspace(a, b, 50) for a, b in zip([start, *way[:-1]], way, strict=True)])
+    gap = np.maximum(np.abs(points) - np.array([0.04, 0.03]), 0.0)  # to the box's nearest point
+    assert np.linalg.norm(gap, axis=1).min() >= 0.07
+
+
+def test_push_keeps_within_the_arms_reach() -> None:
+    """The same box, with the arm's base on the left: the detour goes round the near side."""
+    box = (-0.04, -0.03, 0.04, 0.03, 0.02)
+    start, aim = np.array([0.0, -0.18]), np.array([[0.0, 0.18]])
+    way = plan_push(_table([box]), start, 0.07, 0.0, aims=aim, base=np.array([-0.6, 0.0]), reach=0.6)
+    assert way[0][0] < 0.0
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_push_slides_the_plate_to_the_front_of_the_stove(
+    libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """The plate (no pinch fits it) is pushed, past the cream cheese in its way, until LIBERO's
+    own success check passes; the demo is one push segment that verifies."""
+    from aas_plan.options.generate import generate
+
+    task = libero_task("libero_goal", "push_the_plate_to_the_front_of_the_stove")
+    report = generate(task, 1, tmp_path / "push.hdf5", seed=3)
+    assert report.successes == 1, report.failures
+    assert report.path is not None
+    scene, _ = _scene_plan(task)
+    with DemoFile(report.path) as demos:
+        demo = demos["demo_0"]
+        truth = Segmentation.from_data(demo.attrs["segmentation"])
+        assert [s.op for s in truth.segments] == ["push"]
+        checked = verify(demo, truth, scene)
+        assert all(c.passed for c in checked.segments[0].post) and all(g.passed for g in checked.goal)
 
 
 def test_written_files_get_the_usual_permissions(tmp_path: Path) -> None:

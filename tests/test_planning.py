@@ -110,6 +110,11 @@ EXPECTED = [
         ],
     ),
     ("libero_goal", "turn_on_the_stove", ["turn_on(flat_stove_1)"]),
+    (
+        "libero_goal",
+        "push_the_plate_to_the_front_of_the_stove",  # a plate slides: no pinch fits it
+        ["push(plate_1, main_table_plate_region, main_table_stove_front_region)"],
+    ),
     ("libero_goal", "open_the_middle_drawer", ["open(wooden_cabinet_1_middle_region)"]),
     (
         "libero_goal",

@@ -19,9 +19,9 @@ def test_checked_in_domain_is_generated_from_the_schema() -> None:
     )
 
 
-def test_default_schema_has_the_seven_options() -> None:
+def test_default_schema_has_the_eight_options() -> None:
     names = [op.name for op in LIBERO_SCHEMA.operators]
-    assert names == ["pick", "place_on", "place_in", "open", "close", "turn_on", "turn_off"]
+    assert names == ["pick", "place_on", "place_in", "push", "open", "close", "turn_on", "turn_off"]
     place_in = LIBERO_SCHEMA.operator("place_in")
     assert place_in.signature() == "place_in(?o: movable, ?c: region)"
     assert {str(x) for x in place_in.pre} >= {"grasped(?o)", "accessible(?c)"}
@@ -32,10 +32,18 @@ def test_default_schema_has_the_seven_options() -> None:
 
 def test_one_hand_and_stacking_preconditions() -> None:
     pre = {op.name: {str(x) for x in op.pre} for op in LIBERO_SCHEMA.operators}
-    for name in ("pick", "open", "close", "turn_on", "turn_off"):
+    for name in ("pick", "push", "open", "close", "turn_on", "turn_off"):
         assert "hand_empty()" in pre[name], name
     assert {"grasped(?o)"} <= pre["place_on"] and {"grasped(?o)"} <= pre["place_in"]
-    assert "clear(?o)" in pre["pick"]
+    assert "clear(?o)" in pre["pick"] and "clear(?o)" in pre["push"]
+
+
+def test_push_slides_a_flat_thing_between_zones_of_the_table() -> None:
+    push = LIBERO_SCHEMA.operator("push")
+    assert push.signature() == "push(?o: movable, ?f: region, ?t: region)"
+    assert {str(x) for x in push.pre} >= {"slides(?o)", "zone(?f)", "zone(?t)", "at(?o, ?f)"}
+    assert {str(x) for x in push.add} >= {"on(?o, ?t)", "at(?o, ?t)"}
+    assert "grasped(?o)" not in {str(x) for x in push.add}  # it ends, as it starts, empty-handed
 
 
 def test_json_schema_fixes_operators_and_arity() -> None:

@@ -136,9 +136,11 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
     objects: dict[str, str] = {}
     facts: set[Fact] = {("hand_empty",)}
     openable: dict[str, str] = {}  # unit -> the container its door gives access to
-    for name in scene.objects:
+    for name, category in scene.objects.items():
         objects[name] = "movable"
         facts.add(("support", name))
+        if catalog.category(category).slides:
+            facts.add(("slides", name))
     for name, category in scene.fixtures.items():
         objects[name] = "fixture"
         if category in catalog.workspaces:
@@ -153,6 +155,8 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
         role = _region_role(scene, key, catalog)
         if role is None:
             continue
+        if scene.category_of(scene.regions[key].target) in catalog.workspaces:
+            facts.add(("zone", key))
         facts.add((role.role, key))
         if role.role == "container":  # LIBERO's On holds for a thing resting inside a region too
             facts.add(("support", key))

@@ -78,6 +78,14 @@ METHODS = (
         "place_on ?o ?t",
     ),
     _method(
+        "put_on_by_pushing",
+        "put_on ?o ?t",
+        ("?o:movable", "?f:region", "?t:region"),
+        ("hand_empty", "slides ?o", "at ?o ?f", "zone ?f", "zone ?t"),
+        "push ?o ?f ?t",
+        doc="a thing too flat to pinch slides from one zone of the table to another",
+    ),
+    _method(
         "put_on_fetch_place",
         "put_on ?o ?t",
         ("?o:movable", "?t:thing"),

@@ -41,7 +41,7 @@ class TaskTree:
 
     def render(self) -> str:
         """The tree as indented text: tasks with their method, steps with their instruction."""
-        lines = [f"{self.task} ({len(self.plan)} steps)"]
+        lines = [f"{self.task} ({len(self.plan)} step{'' if len(self.plan) == 1 else 's'})"]
         for depth, node in self.nodes():
             pad = "  " * (depth + 1)
             if node.primitive:

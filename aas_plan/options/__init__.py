@@ -6,6 +6,7 @@ from aas_plan.options.execute import Episode, OptionRun, execute
 from aas_plan.options.generate import GenerationReport, Rollout, generate, rollouts
 from aas_plan.options.geometry import Grasp, HeightMap, height_map, plan_grasp
 from aas_plan.options.policies import POLICIES
+from aas_plan.options.pushing import plan_push
 from aas_plan.options.world import World
 
 __all__ = [
@@ -21,5 +22,6 @@ __all__ = [
     "generate",
     "height_map",
     "plan_grasp",
+    "plan_push",
     "rollouts",
 ]

@@ -150,6 +150,12 @@ def move(
         yield arm.action(target, yaw, grip, max_step)
 
 
+def rise_to(arm: Arm, z: float, yaw: Orientation, grip: float) -> Iterator[Action]:
+    """Go straight up to height ``z`` if the grip site is below it."""
+    if arm.pos[2] < z - 0.01:
+        yield from move(arm, np.array([*arm.pos[:2], z]), yaw, grip, tol=0.015)
+
+
 def hold(arm: Arm, target: np.ndarray, yaw: Orientation, grip: float, steps: int) -> Iterator[Action]:
     """Keep the pose for ``steps`` steps while the gripper does ``grip``."""
     for _ in range(steps):

@@ -9,7 +9,17 @@ from collections.abc import Callable, Generator, Iterator
 
 import numpy as np
 
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_yaw, rotation_error, set_opening
+from aas_plan.options.control import (
+    CLOSE,
+    OPEN,
+    Action,
+    hold,
+    move,
+    nearest_yaw,
+    rise_to,
+    rotation_error,
+    set_opening,
+)
 from aas_plan.options.geometry import (
     CLEARANCE,
     HAND_ABOVE_SITE,
@@ -17,6 +27,7 @@ from aas_plan.options.geometry import (
     height_map,
     plan_grasp,
 )
+from aas_plan.options.pushing import push
 from aas_plan.options.world import World
 
 Policy = Callable[..., Iterator[Action]]
@@ -29,24 +40,6 @@ DESCENT = 0.015  # requested step (m) on the way down to a grasp: slow enough to
 DROP = 0.012  # release a carried object this far above its support
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
-
-
-def _rise_to(w: World, z: float, yaw: float, grip: float) -> Iterator[Action]:
-    """Go straight up to height ``z`` if the grip site is below it."""
-    arm = w.arm
-    if arm.pos[2] < z - 0.01:
-        yield from move(arm, np.array([*arm.pos[:2], z]), yaw, grip, tol=0.015)
-
-
-def _highest_between(
-    w: World, a: np.ndarray, b: np.ndarray, margin: float, ignore: set[int], step: float
-) -> float | None:
-    """The highest surface over the xy box spanning ``a`` and ``b`` widened by ``margin`` (what a
-    straight move between them must pass over); None where nothing is there."""
-    way = height_map(
-        w.model, w.data, np.minimum(a, b) - margin, np.maximum(a, b) + margin, [], ignore, step=step
-    )
-    return float(np.max(way.height)) if np.isfinite(way.height).any() else None
 
 
 def _pinch(
@@ -72,12 +65,12 @@ def _pinch(
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
     start = arm.pos
-    top = _highest_between(w, start[:2], above[:2], 0.1, arm.bodies, step=0.008)
+    top = w.highest_between(start[:2], above[:2], 0.1, arm.bodies, step=0.008)
     travel = top - HAND_ABOVE_SITE + 0.02 if top is not None else 0.0
     if travel > above[2]:  # go over at that height, then straight down
-        yield from _rise_to(w, travel, yaw, OPEN)
+        yield from rise_to(w.arm, travel, yaw, OPEN)
         yield from move(arm, np.array([*above[:2], travel]), yaw, OPEN, tol=0.015)
-    yield from _rise_to(w, above[2], yaw, OPEN)
+    yield from rise_to(w.arm, above[2], yaw, OPEN)
     yield from move(arm, above, yaw, OPEN, tol=0.006, settle=True)
     grip = OPEN
     if half_open < 0.039:
@@ -151,10 +144,10 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     release_z = support[best] + DROP - bottom
     # carry high enough to clear whatever lies between here and there
     radius = float(np.abs(foot).max())
-    top = _highest_between(w, grip[:2], grip_xy, radius, ignore, step=0.02)
+    top = w.highest_between(grip[:2], grip_xy, radius, ignore, step=0.02)
     clear = top if top is not None else support[best]
     travel = max(grip[2], release_z + 0.04, clear - bottom + 0.03)
-    yield from _rise_to(w, travel, yaw, CLOSE)
+    yield from rise_to(w.arm, travel, yaw, CLOSE)
     above = np.array([*grip_xy, travel])
     base_xy = np.array(d.xpos[m.body("robot0_base").id][:2])
     if np.linalg.norm(grip_xy - base_xy) > FAR_REACH:
@@ -241,7 +234,7 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
     travel = abs(goal - q)
     if opening:
         facing = _facing(out, arm.mat)  # fingers above and below the handle
-        yield from _rise_to(w, centre[2] + 0.05, arm.yaw, OPEN)
+        yield from rise_to(w.arm, centre[2] + 0.05, arm.yaw, OPEN)
         yield from move(arm, centre + out * 0.10, facing, OPEN, tol=0.012)
         yield from move(arm, centre, facing, OPEN, tol=0.005, max_step=0.03)
         yield from hold(arm, centre, facing, CLOSE, 8)
@@ -256,7 +249,7 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         front = float((pts @ out).max())
         start = centre + out * (front - float(centre @ out) + 0.035)
         start[2] = pts[:, 2].min() + 0.006
-        yield from _rise_to(w, start[2] + 0.10, yaw, CLOSE)
+        yield from rise_to(w.arm, start[2] + 0.10, yaw, CLOSE)
         yield from move(arm, np.array([*start[:2], start[2] + 0.10]), yaw, CLOSE, tol=0.012)
         yield from move(arm, start, yaw, CLOSE, tol=0.008, max_step=0.04)
         yield from move(arm, start - out * (travel + 0.035), yaw, CLOSE, tol=0.006, max_step=0.04)
@@ -289,7 +282,7 @@ def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
         return np.array([*(hinge[:2] + radius * r + radius * tangent), z])
 
     yaw = nearest_yaw(angle0, arm.yaw, arm)
-    yield from _rise_to(w, z + 0.15, yaw, CLOSE)
+    yield from rise_to(w.arm, z + 0.15, yaw, CLOSE)
     yield from move(arm, at(angle0, ahead) + np.array([0, 0, 0.15]), yaw, CLOSE, tol=0.015)
     yield from move(arm, at(angle0, ahead), yaw, CLOSE, tol=0.01)
     for frac in np.linspace(0.1, 1.0, 10):
@@ -337,6 +330,7 @@ POLICIES: dict[str, Policy] = {
     "pick": pick,
     "place_on": place_on,
     "place_in": place_in,
+    "push": push,
     "open": open_unit,
     "close": close_unit,
     "turn_on": turn_on,

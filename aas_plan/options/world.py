@@ -9,7 +9,7 @@ import numpy as np
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Fact, Problem, scene_problem
 from aas_plan.options.control import Arm
-from aas_plan.options.geometry import collision_geoms, geom_points, subtree
+from aas_plan.options.geometry import collision_geoms, geom_points, height_map, subtree
 from aas_plan.sim.replay import Replay
 from aas_plan.sim.verify import SchemaFacts
 
@@ -56,6 +56,15 @@ class World:
             if (g1 in hand) != (g2 in hand):
                 return False
         return True
+
+    def highest_between(
+        self, a: np.ndarray, b: np.ndarray, margin: float, ignore: set[int], step: float
+    ) -> float | None:
+        """The highest surface over the xy box spanning ``a`` and ``b`` widened by ``margin`` (what a
+        straight move between them must pass over); None where nothing is there."""
+        lo, hi = np.minimum(a, b) - margin, np.maximum(a, b) + margin
+        way = height_map(self.model, self.data, lo, hi, [], ignore, step=step)
+        return float(np.max(way.height)) if np.isfinite(way.height).any() else None
 
     def is_region(self, name: str) -> bool:
         return name in self.scene.regions

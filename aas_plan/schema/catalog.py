@@ -55,6 +55,8 @@ class Category(_Frozen):
     name: str
     openable: bool = False
     switchable: bool = False
+    #: Too flat to pinch from above (a plate): moved by pushing it along the table or floor.
+    slides: bool = False
     regions: dict[str, RegionRole] = Field(default_factory=dict)
     #: LIBERO predicate (open, close, turnon, turnoff) → the joint test of this class.
     thresholds: dict[str, Threshold] = Field(default_factory=dict)

@@ -1,8 +1,9 @@
-"""The default LIBERO schema Σ: seven options for one Panda arm with one hand.
+"""The default LIBERO schema Σ: eight options for one Panda arm with one hand.
 
 Preconditions keep plans executable: one hand (pick needs it empty, place needs the object held,
-open/close/turn need it empty), nothing stacked on a picked object, and a container behind a
-door (a drawer, the microwave) must be open to pick from or place into.
+open/close/turn/push need it empty), nothing stacked on a picked or pushed object, and a container
+behind a door (a drawer, the microwave) must be open to pick from or place into. A thing too flat
+to pinch (a plate) is pushed from one zone of the table to another instead.
 Negation is encoded with complementary predicates (opened/closed, turned_on/turned_off) so the
 domain is positive STRIPS, which pyperplan accepts.
 """
@@ -42,6 +43,8 @@ PREDICATES = (
     _pred("openable", "?u:thing", static=True, doc="?u opens and closes (a drawer, a microwave)"),
     _pred("door_of", "?u:thing", "?c:thing", static=True, doc="opening ?u gives access to ?c"),
     _pred("switchable", "?u:thing", static=True, doc="?u turns on and off (a stove)"),
+    _pred("slides", "?o:movable", static=True, doc="?o is too flat to pinch: it is pushed (a plate)"),
+    _pred("zone", "?r:region", static=True, doc="?r is an area of the table or floor itself"),
 )
 
 OPERATORS = (
@@ -77,6 +80,17 @@ OPERATORS = (
         duration=Duration(min_frames=30, max_frames=120),
         template="put the {o} in the {c}",
         doc="carry ?o into the open container ?c and release",
+    ),
+    Operator(
+        name="push",
+        params=_params("?o:movable", "?f:region", "?t:region"),
+        pre=_lits("hand_empty", "slides ?o", "at ?o ?f", "clear ?o", "zone ?f", "zone ?t"),
+        add=_lits("on ?o ?t", "at ?o ?t", "clear ?f"),
+        delete=_lits("at ?o ?f", "on ?o ?f", "clear ?t"),
+        termination=_lits("on ?o ?t"),
+        duration=Duration(min_frames=30, max_frames=300),
+        template="push the {o}[ from the {f}] to the {t}",
+        doc="press the closed fingers into ?o from above and slide it along the table into ?t",
     ),
     Operator(
         name="open",
