@@ -63,21 +63,17 @@ def plan_push(
     disc (``radius``) off what lies on the ``surface``, the 20 cm hand off anything taller and
     the path within ``reach`` of ``base`` (or no further than it starts) at the least length.
     ``hmap`` must leave out the object itself and the robot."""
-    low = _obstacle_distance(hmap, surface + LOW)
-    tall = _obstacle_distance(hmap, surface + TALL)
+    # distances to the nearest obstacle, on the map's grid (read like heights: nearest cell)
+    low = HeightMap(hmap.x, hmap.y, _obstacle_distance(hmap, surface + LOW), hmap.mine)
+    tall = HeightMap(hmap.x, hmap.y, _obstacle_distance(hmap, surface + TALL), hmap.mine)
     limit = max(float(np.linalg.norm(start - base)), reach)
-
-    def lookup(dist: np.ndarray, xy: np.ndarray) -> np.ndarray:
-        i = np.clip(np.rint((xy[:, 0] - hmap.x[0]) / (hmap.x[1] - hmap.x[0])).astype(int), 0, len(hmap.x) - 1)
-        j = np.clip(np.rint((xy[:, 1] - hmap.y[0]) / (hmap.y[1] - hmap.y[0])).astype(int), 0, len(hmap.y) - 1)
-        return np.asarray(dist[i, j])
 
     def cost(way: list[np.ndarray]) -> float:
         """Length, plus 10 per metre of overlap summed over 1 cm samples, 100 beyond the reach."""
         legs = list(itertools.pairwise(way))
         s = np.concatenate([a + (b - a) * np.linspace(0, 1, _samples(a, b))[1:, None] for a, b in legs])
-        hit = np.maximum(radius + 0.015 - lookup(low, s), 0).sum()
-        hit += np.maximum(HAND_HALF_LENGTH + 0.01 - lookup(tall, s), 0).sum()
+        hit = np.maximum(radius + 0.015 - low.at(s), 0).sum()
+        hit += np.maximum(HAND_HALF_LENGTH + 0.01 - tall.at(s), 0).sum()
         hit += 10 * np.maximum(np.linalg.norm(s - base, axis=1) - limit, 0).sum()
         return float(10 * hit + sum(np.linalg.norm(b - a) for a, b in legs))
 
