@@ -239,6 +239,21 @@ def test_close_swings_the_microwave_door_shut(libero_task: Callable[[str, str], 
         env.close()
 
 
+@pytest.mark.libero
+@pytest.mark.slow
+def test_open_pulls_the_microwave_door_by_its_handle_then_pushes_it(
+    libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """KITCHEN_SCENE7 (libero_90): the closed microwave opens past LIBERO's threshold (q < -1.3
+    rad) and stays open once the gripper has let go, judged by LIBERO's own success check."""
+    from aas_plan.options.generate import generate
+
+    report = generate(
+        libero_task("libero_90", "KITCHEN_SCENE7_open_the_microwave"), 1, tmp_path / "mw.hdf5", seed=2
+    )
+    assert report.successes == 1, report.failures
+
+
 def _table(obstacles: list[tuple[float, float, float, float, float]]) -> HeightMap:
     """A 60 × 60 cm table top at 0 with boxes (x0, y0, x1, y1, height) on it, 1 cm cells."""
     xs = np.arange(-0.3, 0.3001, 0.01)

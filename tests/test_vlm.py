@@ -119,8 +119,8 @@ def test_segmenter_retries_failing_steps_with_a_refined_prompt() -> None:
     assert "overlaps the previous segment" in refined
     assert "Revise the boundaries of step(s) 0 (open(wooden_cabinet_1_bottom_region)), 1 (pick(" in refined
     assert all(0.0 <= s.confidence <= 1.0 for s in result.segments)
-    # no jittered runs: c = (0.5 · 0.9 + 0.25 · slack) / 0.75, slack of 80 frames in [30, 150] = 50/60
-    assert result.segments[0].confidence == pytest.approx((0.5 * 0.9 + 0.25 * 50 / 60) / 0.75)
+    # no jittered runs: c = (0.5 · 0.9 + 0.25 · slack) / 0.75, slack of 80 frames in [30, 250] = 50/110
+    assert result.segments[0].confidence == pytest.approx((0.5 * 0.9 + 0.25 * 50 / 110) / 0.75)
 
 
 def test_segmenter_rejects_after_its_retries_with_every_reason() -> None:

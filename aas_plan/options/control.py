@@ -110,15 +110,16 @@ class Arm:
         )
 
 
-def nearest_yaw(yaw: float, current: float, arm: Arm | None = None) -> float:
+def nearest_yaw(yaw: float, current: float, arm: Arm | None = None, then: float = 0.0) -> float:
     """``yaw + kπ`` (the same pinch) needing the smallest wrist turn that keeps the last joint
-    within its range (turning the yaw up turns the wrist joint down)."""
+    within its range (turning the yaw up turns the wrist joint down), with room left to turn the
+    yaw on by ``then`` afterwards (a door the hand will carry round)."""
     base = (yaw - current + np.pi / 2) % np.pi - np.pi / 2
     turns = [base + k * np.pi for k in (-2, -1, 0, 1, 2)]
     if arm is not None and arm.wrist_qpos >= 0:
         q = float(arm.data.qpos[arm.wrist_qpos])
         low, high = arm.wrist_range
-        inside = [t for t in turns if low + 0.15 < q - t < high - 0.15]
+        inside = [t for t in turns if all(low + 0.15 < q - t - u < high - 0.15 for u in (0.0, then))]
         turns = inside or [max(turns, key=lambda t: min(q - t - low, high - q + t))]
     return current + min(turns, key=abs)
 

@@ -97,6 +97,8 @@ def execute(
         except (ValueError, KeyError) as err:
             reason = str(err)
         done = _done(w, checks, lets_go)
+        if done:
+            reason = ""  # cut off at the limit, but it got there
         while not done and not reason and len(episode.actions) - start < limit:
             act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))
             done = _done(w, checks, lets_go)

@@ -38,8 +38,10 @@ LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window ov
 RETREAT = 0.07  # rise this much after letting go
 DESCENT = 0.015  # requested step (m) on the way down to a grasp: slow enough to stay on line
 DROP = 0.012  # release a carried object this far above its support
-FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
+FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
+SWEEP = 6  # steps of a door's sweep round its hinge
+PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
 
 
 def _pinch(
@@ -49,10 +51,12 @@ def _pinch(
     half_open: float = 0.04,
     flip: bool = False,
     clearance: float = CLEARANCE,
+    then: float = 0.0,
 ) -> Generator[Action, None, bool]:
     """Approach from above, descend and close the fingers on ``geoms`` (a grasp planned on the
-    current height map, ``clearance`` kept round the fingers). False when the fingers were
-    stopped on the way down (they did not close then)."""
+    current height map, ``clearance`` kept round the fingers, the wrist left room to turn the
+    yaw on by ``then``). False when the fingers were stopped on the way down (they did not close
+    then)."""
     arm, m, d = w.arm, w.model, w.data
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
@@ -60,7 +64,7 @@ def _pinch(
     grasp = plan_grasp(
         hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, clearance=clearance
     )
-    yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm)
+    yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm, then)
     log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
     above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
@@ -256,39 +260,76 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), yaw, CLOSE, tol=0.015)
 
 
-def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
-    """Close a hinged door by pushing its free edge round the hinge with the closed fingers."""
+def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """A hinged door's hinge (xy), its free edge's tip (xy, from the hinge) and the yaw change
+    that takes it to joint value ``goal``."""
+    hinge = np.array(w.data.xanchor[joint][:2])
+    pts = geom_points(w.model, w.data, w.part_geoms(joint))
+    radial = pts[:, :2] - hinge
+    tip = radial[int(np.argmax(np.linalg.norm(radial, axis=1)))]
+    turn = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
+    return hinge, tip, turn
+
+
+def _pull_open(w: World, joint: int, goal: float) -> Iterator[Action]:
+    """Pull a hinged door part of the way open: pinch its handle from above and carry it round
+    the hinge (the wrist turning with the door) through ``PULL`` of the turn, let go and rise.
+    Further round, the handle (which stands out on the outside) leaves the arm's reach."""
+    arm, m, d = w.arm, w.model, w.data
+    hinge, tip, turn = _door(w, joint, goal)
+    turn *= PULL
+    away = np.sign(turn) * np.array([-tip[1], tip[0], 0.0]) / float(np.linalg.norm(tip))  # where it swings
+    handle = _handle(w, joint, away)
+    hp = geom_points(m, d, handle)
+    closed = yield from _pinch(w, handle, (hp.min(0) + hp.max(0)) / 2, then=turn)
+    if not closed:
+        return
+    start = arm.pos
+    rel = start[:2] - hinge
+    radius, angle0, yaw0 = float(np.linalg.norm(rel)), float(np.arctan2(rel[1], rel[0])), arm.yaw
+    steps = max(int(abs(turn) / 0.08), 1)
+    for frac in np.linspace(1.0 / steps, 1.0, steps):
+        angle = angle0 + turn * frac
+        target = np.array([*(hinge + radius * np.array([np.cos(angle), np.sin(angle)])), start[2]])
+        yield from move(arm, target, yaw0 + turn * frac, CLOSE, tol=0.008, max_steps=6)
+    yield from hold(arm, arm.pos, arm.yaw, OPEN, 6)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+
+
+def _push_round(w: World, joint: int, goal: float) -> Iterator[Action]:
+    """Push a hinged door's free edge round the hinge with the closed fingers, from the side it
+    must move away from, until the joint passes ``goal``'s side of LIBERO's threshold."""
     arm = w.arm
-    joint = w.joint(unit)
-    goal = _goal_q(w, unit, joint, "open" if opening else "close")
-    if opening:
-        raise ValueError(f"opening the hinged door of {unit!r} is not scripted yet")
-    hinge = np.array(w.data.xanchor[joint])
-    axis = w.joint_axis(joint)
-    door = w.part_geoms(joint)
-    pts = geom_points(w.model, w.data, door)
-    radial = pts[:, :2] - hinge[:2]
-    tip = pts[int(np.argmax(np.linalg.norm(radial, axis=1)))]
-    radius = float(np.linalg.norm(tip[:2] - hinge[:2])) * 0.8
-    angle0 = float(np.arctan2(*(tip[:2] - hinge[:2])[::-1]))
-    q = w.joint_q(joint)
-    turn = (goal - q) * float(np.sign(axis[2]) or 1.0)  # the door's yaw change to close
+    hinge, tip, turn = _door(w, joint, goal)
+    pts = geom_points(w.model, w.data, w.part_geoms(joint))
+    radius = float(np.linalg.norm(tip)) * 0.8
+    angle0 = float(np.arctan2(tip[1], tip[0]))
     z = float(pts[:, 2].min() + 0.5 * np.ptp(pts[:, 2]))
     ahead = -np.sign(turn) * 0.05  # stand behind the door's face, on the side it must move from
 
     def at(angle: float, offset: float) -> np.ndarray:
         r = np.array([np.cos(angle), np.sin(angle)])
-        tangent = np.array([-r[1], r[0]]) * offset / radius
-        return np.array([*(hinge[:2] + radius * r + radius * tangent), z])
+        return np.array([*(hinge + radius * r + offset * np.array([-r[1], r[0]])), z])
 
     yaw = nearest_yaw(angle0, arm.yaw, arm)
-    yield from rise_to(w.arm, z + 0.15, yaw, CLOSE)
-    yield from move(arm, at(angle0, ahead) + np.array([0, 0, 0.15]), yaw, CLOSE, tol=0.015)
+    over = np.array([0.0, 0.0, float(pts[:, 2].max()) + 0.03 - z])  # fingertips clear of the door's top
+    yield from rise_to(w.arm, z + over[2], yaw, CLOSE)
+    yield from move(arm, at(angle0, ahead) + over, yaw, CLOSE, tol=0.015)
     yield from move(arm, at(angle0, ahead), yaw, CLOSE, tol=0.01)
-    for frac in np.linspace(0.1, 1.0, 10):
+    for frac in np.linspace(0.1, 1.0, SWEEP):
         angle = angle0 + turn * frac
         yield from move(arm, at(angle, 0.0), nearest_yaw(angle, arm.yaw, arm), CLOSE, tol=0.012, max_steps=8)
     yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, CLOSE, tol=0.02)
+
+
+def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
+    """Open a hinged door: pull it part of the way by its handle, then push it on from inside;
+    close one by pushing its free edge round the hinge."""
+    joint = w.joint(unit)
+    goal = _goal_q(w, unit, joint, "open" if opening else "close")
+    if opening:
+        yield from _pull_open(w, joint, goal)
+    yield from _push_round(w, joint, goal)
 
 
 def open_unit(w: World, unit: str, *_: str) -> Iterator[Action]:

@@ -99,9 +99,9 @@ OPERATORS = (
         add=_lits("opened ?u", "accessible ?c"),
         delete=_lits("closed ?u"),
         termination=_lits("opened ?u"),
-        duration=Duration(min_frames=30, max_frames=150),
+        duration=Duration(min_frames=30, max_frames=250),
         template="open the {u}",
-        doc="pull the drawer or door of ?u open",
+        doc="pull the drawer of ?u open by its handle, or swing its door open",
     ),
     Operator(
         name="close",
