@@ -1,0 +1,196 @@
+"""Policies for articulated units: drawers slide open by their handle and shut by their front,
+hinged doors swing, stove knobs twist; each drives its joint just past LIBERO's threshold."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+
+from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_yaw, rise_to, rotation_error
+from aas_plan.options.geometry import geom_points
+from aas_plan.options.grasping import RETREAT, pinch
+from aas_plan.options.world import World
+
+PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
+SWEEP = 6  # steps of a door's sweep round its hinge
+PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
+
+
+def _goal_q(w: World, unit: str, joint: int, test: str) -> float:
+    """A joint value just past LIBERO's threshold for ``test`` (e.g. q < -0.14 → -0.17), in range."""
+    threshold = w.replay.thresholds(unit)[test]
+    low, high = w.model.jnt_range[joint]
+    past = PAST if w.model.jnt_type[joint] == 2 else PAST_ANGLE  # slide (m) or hinge (rad)
+    beyond = -past if threshold.op.startswith("<") else past
+    return float(np.clip(threshold.value + beyond, low + 1e-3, high - 1e-3))
+
+
+def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
+    """The geoms of the moving part that stand out furthest along ``direction`` (its handle)."""
+    m, d = w.model, w.data
+    geoms = w.part_geoms(joint)
+    reach = np.array([(geom_points(m, d, [g]) @ direction).max() for g in geoms])
+    handle: np.ndarray = geoms[reach > reach.max() - 0.008]
+    return handle
+
+
+def _facing(out: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """The grip site's frame pointing along ``-out`` (head-on at a front), the fingers closing
+    across a horizontal handle at 45° from the vertical (so the 20 cm hand spans only ±7 cm up
+    and down, clear of the table and the handles above and below); of the four such frames,
+    the one nearest the current orientation."""
+    approach = -out / np.linalg.norm(out)
+    up = np.array([0.0, 0.0, 1.0])
+    side = np.cross(up, approach)
+    side /= np.linalg.norm(side)
+    frames = []
+    for roll in (np.pi / 4, -np.pi / 4, 3 * np.pi / 4, -3 * np.pi / 4):
+        closing = np.cos(roll) * up + np.sin(roll) * side
+        frames.append(np.column_stack([closing, np.cross(approach, closing), approach]))
+    return min(frames, key=lambda f: float(np.linalg.norm(rotation_error(f, current))))
+
+
+def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
+    """Open: take the handle head-on and pull it along the joint; close: push the front back
+    with the closed fingers. Either way, drive the joint just past LIBERO's threshold."""
+    arm = w.arm
+    joint = w.joint(unit)
+    goal = _goal_q(w, unit, joint, "open" if opening else "close")
+    q = w.joint_q(joint)
+    axis = w.joint_axis(joint)
+    axis[2] = 0.0
+    axis /= np.linalg.norm(axis)
+    out = axis * np.sign(goal - q) if opening else -axis * np.sign(goal - q)  # the way the front comes out
+    pts = geom_points(w.model, w.data, _handle(w, joint, out))
+    centre = (pts.min(0) + pts.max(0)) / 2
+    travel = abs(goal - q)
+    if opening:
+        facing = _facing(out, arm.mat)  # fingers above and below the handle
+        yield from rise_to(w.arm, centre[2] + 0.05, arm.yaw, OPEN)
+        yield from move(arm, centre + out * 0.10, facing, OPEN, tol=0.012)
+        yield from move(arm, centre, facing, OPEN, tol=0.005, max_step=0.03)
+        yield from hold(arm, centre, facing, CLOSE, 8)
+        yield from move(arm, centre + out * travel, facing, CLOSE, tol=0.006, max_step=0.04)
+        yield from hold(arm, arm.pos, facing, OPEN, 6)
+        yield from move(arm, arm.pos + out * 0.06, facing, OPEN, tol=0.015)
+        # back toward the reset posture: the head-on grasp leaves the joints far from it
+        down = nearest_yaw(float(np.arctan2(out[1], out[0])), arm.yaw, arm)
+        yield from move(arm, w.home, down, OPEN, tol=0.05, max_steps=25)
+    else:
+        yaw = nearest_yaw(float(np.arctan2(out[1], out[0])) + np.pi / 2, arm.yaw, arm)
+        front = float((pts @ out).max())
+        start = centre + out * (front - float(centre @ out) + 0.035)
+        start[2] = pts[:, 2].min() + 0.006
+        yield from rise_to(w.arm, start[2] + 0.10, yaw, CLOSE)
+        yield from move(arm, np.array([*start[:2], start[2] + 0.10]), yaw, CLOSE, tol=0.012)
+        yield from move(arm, start, yaw, CLOSE, tol=0.008, max_step=0.04)
+        yield from move(arm, start - out * (travel + 0.035), yaw, CLOSE, tol=0.006, max_step=0.04)
+        yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), yaw, CLOSE, tol=0.015)
+
+
+def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """A hinged door's hinge (xy), its free edge's tip (xy, from the hinge) and the yaw change
+    that takes it to joint value ``goal``."""
+    hinge = np.array(w.data.xanchor[joint][:2])
+    pts = geom_points(w.model, w.data, w.part_geoms(joint))
+    radial = pts[:, :2] - hinge
+    tip = radial[int(np.argmax(np.linalg.norm(radial, axis=1)))]
+    turn = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
+    return hinge, tip, turn
+
+
+def _pull_open(w: World, joint: int, goal: float) -> Iterator[Action]:
+    """Pull a hinged door part of the way open: pinch its handle from above and carry it round
+    the hinge (the wrist turning with the door) through ``PULL`` of the turn, let go and rise.
+    Further round, the handle (which stands out on the outside) leaves the arm's reach."""
+    arm, m, d = w.arm, w.model, w.data
+    hinge, tip, turn = _door(w, joint, goal)
+    turn *= PULL
+    away = np.sign(turn) * np.array([-tip[1], tip[0], 0.0]) / float(np.linalg.norm(tip))  # where it swings
+    handle = _handle(w, joint, away)
+    hp = geom_points(m, d, handle)
+    closed = yield from pinch(w, handle, (hp.min(0) + hp.max(0)) / 2, then=turn)
+    if not closed:
+        return
+    start = arm.pos
+    rel = start[:2] - hinge
+    radius, angle0, yaw0 = float(np.linalg.norm(rel)), float(np.arctan2(rel[1], rel[0])), arm.yaw
+    steps = max(int(abs(turn) / 0.08), 1)
+    for frac in np.linspace(1.0 / steps, 1.0, steps):
+        angle = angle0 + turn * frac
+        target = np.array([*(hinge + radius * np.array([np.cos(angle), np.sin(angle)])), start[2]])
+        yield from move(arm, target, yaw0 + turn * frac, CLOSE, tol=0.008, max_steps=6)
+    yield from hold(arm, arm.pos, arm.yaw, OPEN, 6)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+
+
+def _push_round(w: World, joint: int, goal: float) -> Iterator[Action]:
+    """Push a hinged door's free edge round the hinge with the closed fingers, from the side it
+    must move away from, until the joint passes ``goal``'s side of LIBERO's threshold."""
+    arm = w.arm
+    hinge, tip, turn = _door(w, joint, goal)
+    pts = geom_points(w.model, w.data, w.part_geoms(joint))
+    radius = float(np.linalg.norm(tip)) * 0.8
+    angle0 = float(np.arctan2(tip[1], tip[0]))
+    z = float(pts[:, 2].min() + 0.5 * np.ptp(pts[:, 2]))
+    ahead = -np.sign(turn) * 0.05  # stand behind the door's face, on the side it must move from
+
+    def at(angle: float, offset: float) -> np.ndarray:
+        r = np.array([np.cos(angle), np.sin(angle)])
+        return np.array([*(hinge + radius * r + offset * np.array([-r[1], r[0]])), z])
+
+    yaw = nearest_yaw(angle0, arm.yaw, arm)
+    over = np.array([0.0, 0.0, float(pts[:, 2].max()) + 0.03 - z])  # fingertips clear of the door's top
+    yield from rise_to(w.arm, z + over[2], yaw, CLOSE)
+    yield from move(arm, at(angle0, ahead) + over, yaw, CLOSE, tol=0.015)
+    yield from move(arm, at(angle0, ahead), yaw, CLOSE, tol=0.01)
+    for frac in np.linspace(0.1, 1.0, SWEEP):
+        angle = angle0 + turn * frac
+        yield from move(arm, at(angle, 0.0), nearest_yaw(angle, arm.yaw, arm), CLOSE, tol=0.012, max_steps=8)
+    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, CLOSE, tol=0.02)
+
+
+def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
+    """Open a hinged door: pull it part of the way by its handle, then push it on from inside;
+    close one by pushing its free edge round the hinge."""
+    joint = w.joint(unit)
+    goal = _goal_q(w, unit, joint, "open" if opening else "close")
+    if opening:
+        yield from _pull_open(w, joint, goal)
+    yield from _push_round(w, joint, goal)
+
+
+def open_unit(w: World, unit: str, *_: str) -> Iterator[Action]:
+    """Open a drawer (or a hinged door)."""
+    hinged = w.model.jnt_type[w.joint(unit)] == 3
+    yield from (_swing if hinged else _slide)(w, unit, True)
+
+
+def close_unit(w: World, unit: str, *_: str) -> Iterator[Action]:
+    """Close a drawer (or a hinged door)."""
+    hinged = w.model.jnt_type[w.joint(unit)] == 3
+    yield from (_swing if hinged else _slide)(w, unit, False)
+
+
+def _turn(w: World, unit: str, on: bool) -> Iterator[Action]:
+    """Pinch the knob and twist it about its axis just past LIBERO's threshold, then let go."""
+    arm = w.arm
+    joint = w.joint(unit)
+    knob = w.part_geoms(joint)
+    goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff")
+    yield from pinch(w, knob, np.array(w.data.xanchor[joint]))
+    twist = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
+    yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=0.01, max_steps=30)
+    yield from hold(arm, arm.pos, arm.yaw, OPEN, 5)
+    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+
+
+def turn_on(w: World, unit: str, *_: str) -> Iterator[Action]:
+    """Turn a stove knob on."""
+    yield from _turn(w, unit, on=True)
+
+
+def turn_off(w: World, unit: str, *_: str) -> Iterator[Action]:
+    """Turn a stove knob off."""
+    yield from _turn(w, unit, on=False)
