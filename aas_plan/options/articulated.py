@@ -3,7 +3,7 @@ hinged doors swing, stove knobs twist; each drives its joint just past LIBERO's 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 
 import numpy as np
 
@@ -100,10 +100,11 @@ def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, fl
     return hinge, tip, turn
 
 
-def _pull_open(w: World, joint: int, goal: float) -> Iterator[Action]:
+def _pull_open(w: World, joint: int, goal: float) -> Generator[Action, None, bool]:
     """Pull a hinged door part of the way open: pinch its handle from above and carry it round
     the hinge (the wrist turning with the door) through ``PULL`` of the turn, let go and rise.
-    Further round, the handle (which stands out on the outside) leaves the arm's reach."""
+    Further round, the handle (which stands out on the outside) leaves the arm's reach. False
+    when the fingers could not close on the handle."""
     arm, m, d = w.arm, w.model, w.data
     hinge, tip, turn = _door(w, joint, goal)
     turn *= PULL
@@ -112,7 +113,7 @@ def _pull_open(w: World, joint: int, goal: float) -> Iterator[Action]:
     hp = geom_points(m, d, handle)
     closed = yield from pinch(w, handle, (hp.min(0) + hp.max(0)) / 2, then=turn)
     if not closed:
-        return
+        return False
     start = arm.pos
     rel = start[:2] - hinge
     radius, angle0, yaw0 = float(np.linalg.norm(rel)), float(np.arctan2(rel[1], rel[0])), arm.yaw
@@ -123,6 +124,7 @@ def _pull_open(w: World, joint: int, goal: float) -> Iterator[Action]:
         yield from move(arm, target, yaw0 + turn * frac, CLOSE, tol=0.008, max_steps=6)
     yield from hold(arm, arm.pos, arm.yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+    return True
 
 
 def _push_round(w: World, joint: int, goal: float) -> Iterator[Action]:
@@ -156,8 +158,8 @@ def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
     close one by pushing its free edge round the hinge."""
     joint = w.joint(unit)
     goal = _goal_q(w, unit, joint, "open" if opening else "close")
-    if opening:
-        yield from _pull_open(w, joint, goal)
+    if opening and not (yield from _pull_open(w, joint, goal)):
+        return  # the door is still shut: there is no inside to push from
     yield from _push_round(w, joint, goal)
 
 
