@@ -8,6 +8,7 @@ import json
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -252,6 +253,20 @@ def test_open_pulls_the_microwave_door_by_its_handle_then_pushes_it(
         libero_task("libero_90", "KITCHEN_SCENE7_open_the_microwave"), 1, tmp_path / "mw.hdf5", seed=2
     )
     assert report.successes == 1, report.failures
+
+
+def test_a_grasp_leaves_the_wrist_room_for_the_turn_to_come() -> None:
+    """With the last joint at 2.13 rad of its ±2.9, the pinch at yaw 0 needs no turn; a door
+    that will then turn the hand by −1.55 rad (the wrist joint up by as much) needs the pinch
+    taken the other way round (yaw π: the joint goes to −1.01, then to 0.54)."""
+    from types import SimpleNamespace
+
+    from aas_plan.options.control import nearest_yaw
+
+    wrist = SimpleNamespace(qpos=np.array([2.13]))
+    arm: Any = SimpleNamespace(wrist_qpos=0, wrist_range=(-2.9, 2.9), data=wrist)
+    assert nearest_yaw(0.0, 0.0, arm) == 0.0
+    assert nearest_yaw(0.0, 0.0, arm, then=-1.55) == pytest.approx(np.pi)
 
 
 def _table(obstacles: list[tuple[float, float, float, float, float]]) -> HeightMap:

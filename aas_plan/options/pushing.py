@@ -17,6 +17,7 @@ import numpy as np
 
 from aas_plan.options.control import CLOSE, Action, move, nearest_yaw, rise_to
 from aas_plan.options.geometry import HAND_ABOVE_SITE, HAND_HALF_LENGTH, TIP_BELOW_SITE, HeightMap, height_map
+from aas_plan.options.grasping import RETREAT
 from aas_plan.options.world import World
 
 BEHIND = 0.02  # the fingers go down this far behind the object's centre
@@ -69,7 +70,7 @@ def plan_push(
     limit = max(float(np.linalg.norm(start - base)), reach)
 
     def cost(way: list[np.ndarray]) -> float:
-        """Length, plus 10 per metre of overlap summed over 1 cm samples, 100 beyond the reach."""
+        """Length, plus 10 × the overlaps (m) summed over 1 cm samples, 100 × what lies beyond the reach."""
         legs = list(itertools.pairwise(way))
         s = np.concatenate([a + (b - a) * np.linspace(0, 1, _samples(a, b))[1:, None] for a, b in legs])
         hit = np.maximum(radius + 0.015 - low.at(s), 0).sum()
@@ -164,4 +165,4 @@ def push(w: World, obj: str, start: str, zone: str, *_: str) -> Iterator[Action]
         if float(np.linalg.norm(where() - began)) < 0.015:
             way = _path(w, obj, zone)  # pressing in again did not help: the way may be blocked
         z, yaw = yield from _press_in(w, obj, way[0], approach=False)
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.07]), yaw, CLOSE, tol=0.015, max_steps=20)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, CLOSE, tol=0.015, max_steps=20)
