@@ -307,6 +307,21 @@ def test_push_keeps_within_the_arms_reach() -> None:
 
 @pytest.mark.libero
 @pytest.mark.slow
+def test_a_place_checks_the_spot_again_with_the_object_as_it_hangs(
+    libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """From init state 0 the cream cheese tilts in the fingers on its way to the basket; the spot
+    chosen for it as it was (beside the butter) put its lower edge on the far wall, and it went
+    over (this failed before). Judged by LIBERO's own success check."""
+    from aas_plan.options.generate import generate
+
+    task = libero_task("libero_10", "LIVING_ROOM_SCENE2_put_both_the_cream_cheese_box_and_the_butter")
+    report = generate(task, 1, tmp_path / "basket.hdf5", seed=0)
+    assert report.successes == 1, report.failures
+
+
+@pytest.mark.libero
+@pytest.mark.slow
 def test_push_slides_the_plate_to_the_front_of_the_stove(
     libero_task: Callable[[str, str], Path], tmp_path: Path
 ) -> None:

@@ -99,6 +99,16 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, max_step=0.015, settle=True)
     else:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
+    # the object may have tilted in the fingers on the way: if, as it hangs now, it would come down
+    # on something higher (a wall), choose the spot again with its footprint as it is
+    pts = w.points(obj)
+    origin = np.array(d.xpos[w.body(obj)])
+    base = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]
+    now = np.array([hmap.at(base + c).max() for c in candidates])
+    if now[best] > support[best] + 0.005:
+        best = int(np.argmin(now + score - support))
+        grip_xy, release_z = candidates[best] - offset[:2], now[best] + DROP - bottom
+        yield from move(arm, np.array([*grip_xy, travel]), yaw, CLOSE, tol=0.01, settle=True)
     yield from move(arm, np.array([*grip_xy, release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
