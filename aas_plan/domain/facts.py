@@ -201,10 +201,6 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
         init=frozenset(facts),
         goal=tuple(f for f, _ in goal_sources),
         readable=_readable(scene, catalog),
-        plain=frozenset(
-            k
-            for k in _live_regions(scene)
-            if scene.category_of(scene.regions[k].target) in catalog.workspaces
-        ),
+        plain=frozenset(f[1] for f in facts if f[0] == "zone"),
         goal_sources=tuple(goal_sources),
     )

@@ -96,8 +96,12 @@ def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, fl
     pts = geom_points(w.model, w.data, w.part_geoms(joint))
     radial = pts[:, :2] - hinge
     tip = radial[int(np.argmax(np.linalg.norm(radial, axis=1)))]
-    turn = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
-    return hinge, tip, turn
+    return hinge, tip, _yaw_change(w, joint, goal)
+
+
+def _yaw_change(w: World, joint: int, goal: float) -> float:
+    """How far (rad, about the vertical) a door or knob on a hinge turns to reach ``goal``."""
+    return (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
 
 
 def _pull_open(w: World, joint: int, goal: float) -> Generator[Action, None, bool]:
@@ -182,7 +186,7 @@ def _turn(w: World, unit: str, on: bool) -> Iterator[Action]:
     knob = w.part_geoms(joint)
     goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff")
     yield from pinch(w, knob, np.array(w.data.xanchor[joint]))
-    twist = (goal - w.joint_q(joint)) * float(np.sign(w.joint_axis(joint)[2]) or 1.0)
+    twist = _yaw_change(w, joint, goal)
     yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=0.01, max_steps=30)
     yield from hold(arm, arm.pos, arm.yaw, OPEN, 5)
     yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, OPEN, tol=0.02)

@@ -11,7 +11,7 @@ import numpy as np
 
 from aas_plan.options.articulated import close_unit, open_unit, turn_off, turn_on
 from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to
-from aas_plan.options.geometry import CLEARANCE, height_map
+from aas_plan.options.geometry import CLEARANCE, HeightMap, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
 from aas_plan.options.pushing import push
 from aas_plan.options.world import World
@@ -63,13 +63,13 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     pts = w.points(obj)
     origin = np.array(d.xpos[w.body(obj)])
     foot = pts[:, :2] - origin[:2]  # the object's footprint around its origin
-    base = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]  # what it will stand on
+    base = _base(pts, origin)
     bottom = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     candidates, box = _spots(w, target, obj)
     reach = np.abs(foot).max(0) + 0.02
     ignore = arm.bodies | w.bodies(obj)
     hmap = height_map(m, d, box[0] - reach, box[1] + reach, [], ignore)
-    support = np.array([hmap.at(base + c).max() for c in candidates])
+    support = _support(hmap, base, candidates)
     # the lowest free spot; among equals, the centre, unless the object takes more than half the
     # region: then an end of it (nearest where the object comes from), leaving room for another
     size = np.ptp(pts[:, :2], axis=0)
@@ -101,10 +101,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
     # the object may have tilted in the fingers on the way: if, as it hangs now, it would come down
     # on something higher (a wall), choose the spot again with its footprint as it is
-    pts = w.points(obj)
-    origin = np.array(d.xpos[w.body(obj)])
-    base = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]
-    now = np.array([hmap.at(base + c).max() for c in candidates])
+    now = _support(hmap, _base(w.points(obj), np.array(d.xpos[w.body(obj)])), candidates)
     if now[best] > support[best] + 0.005:
         best = int(np.argmin(now + score - support))
         grip_xy, release_z = candidates[best] - offset[:2], now[best] + DROP - bottom
@@ -112,6 +109,17 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     yield from move(arm, np.array([*grip_xy, release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
+
+
+def _base(pts: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """What an object will stand on: a grid under its lowest centimetre, around its origin (xy)."""
+    base: np.ndarray = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]
+    return base
+
+
+def _support(hmap: HeightMap, base: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+    """For each candidate spot of the origin, the highest surface under ``base`` there."""
+    return np.array([hmap.at(base + c).max() for c in candidates])
 
 
 def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
