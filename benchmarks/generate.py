@@ -1,10 +1,16 @@
-"""Generate demonstrations with the scripted options on LIBERO's libero_goal and libero_10 tasks
-(LIBERO's own init states), and measure throughput against the raw env step rate in the same run.
+"""Generate demonstrations with the scripted options on LIBERO's suites and measure what a user
+needs to trust them: success by LIBERO's own check, recoveries, whether every stored ground truth
+verifies, crashes, and throughput against the raw env step rate in the same run.
 
-    python benchmarks/generate.py [--seeds 10] [--workers 2] [--out DIR] [--suites libero_goal libero_10]
+    python benchmarks/generate.py [--suites libero_goal libero_10] [--seeds 10] [--first 0]
+                                  [--init libero|sampled] [--workers 2] [--out DIR] [--tasks FILE]
 
-Prints JSON: per task successes / attempts and the first failure reasons, overall success,
-frames generated per second, and the env's own step rate (zero actions, same machine, same run).
+Rollout i of a task starts from LIBERO's init state ``first + i`` (or a reset seeded so with
+``--init sampled``). ``--tasks FILE`` runs the BDDL files listed there (one path per line,
+relative to the file or to LIBERO's bddl folder) instead of whole suites: new tasks on LIBERO's
+scenes. Prints JSON: per task and per suite successes / attempts, recoveries, verified segments,
+the failure reasons, and frames per second of generation against the raw env (zero actions,
+the same task, the same worker, the same run).
 """
 
 from __future__ import annotations
@@ -14,41 +20,40 @@ import json
 import sys
 import tempfile
 import time
+from collections import defaultdict
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 
-def _task(job: tuple[str, int, str]) -> dict[str, object]:
-    import warnings
+def _verified(path: Path, bddl: str) -> dict[str, int]:
+    """Over the stored successful demos: segments whose option reached β, how many of those pass
+    `verify`, and the segments of failed attempts (which rightly do not)."""
+    from aas_plan.bddl.parser import load_bddl
+    from aas_plan.segments.model import Segmentation
+    from aas_plan.sim import DemoFile
+    from aas_plan.sim.verify import verify
 
-    warnings.simplefilter("ignore")
-    from aas_plan.options.generate import generate
-    from aas_plan.sim.demos import DemoFile
-
-    bddl, seeds, out = job
-    start = time.perf_counter()
-    path = Path(out) / f"{Path(bddl).parent.name}__{Path(bddl).stem}.hdf5"
-    report = generate(bddl, seeds, path, seed=0)
-    seconds = time.perf_counter() - start
-    frames = 0
-    if report.path is not None:
-        with DemoFile(report.path) as demos:
-            frames = sum(d.T for d in demos)
-    return {
-        "suite": Path(bddl).parent.name,
-        "task": Path(bddl).stem,
-        "successes": report.successes,
-        "attempts": report.attempts,
-        "failures": list(report.failures),
-        "frames_written": frames,
-        "seconds": round(seconds, 1),
-        "file": str(report.path) if report.path else None,
-    }
+    scene = load_bddl(bddl)
+    out = {"segments": 0, "verified": 0, "attempts_failed": 0, "goal_verified": 0, "demos": 0}
+    with DemoFile(path) as demos:
+        for demo in demos:
+            truth = Segmentation.from_data(demo.attrs["segmentation"])
+            report = verify(demo, truth, scene)
+            out["demos"] += 1
+            out["goal_verified"] += all(g.passed for g in report.goal)
+            for run, check in zip(demo.attrs["options"], report.segments, strict=True):
+                if run["terminated"]:
+                    out["segments"] += 1
+                    out["verified"] += check.passed
+                else:
+                    out["attempts_failed"] += 1
+    return out
 
 
-def _env_rate(bddl: str, steps: int = 300) -> float:
+def _raw_rate(bddl: str, steps: int) -> float:
     from libero.libero.envs.env_wrapper import ControlEnv
 
     env = ControlEnv(
@@ -63,46 +68,120 @@ def _env_rate(bddl: str, steps: int = 300) -> float:
     return rate
 
 
+def _task(job: tuple[str, int, int, str, str, int]) -> dict[str, Any]:
+    import warnings
+
+    warnings.simplefilter("ignore")
+    from aas_plan.options.generate import generate
+
+    bddl, seeds, first, init, out, rate_steps = job
+    row: dict[str, Any] = {"suite": Path(bddl).parent.name, "task": Path(bddl).stem}
+    path = Path(out) / f"{Path(bddl).parent.name}__{Path(bddl).stem}.hdf5"
+    start = time.perf_counter()
+    try:
+        report = generate(bddl, seeds, path, seed=first, init=init)  # type: ignore[arg-type]
+    except Exception as err:  # a crash: counted, never hidden
+        row.update(crash=f"{type(err).__name__}: {err}", successes=0, attempts=seeds, seconds=0.0)
+        return row
+    seconds = time.perf_counter() - start
+    row.update(
+        successes=report.successes,
+        attempts=report.attempts,
+        recoveries=list(report.recoveries),
+        failures=list(report.failures),
+        frames=report.frames,
+        seconds=round(seconds, 2),
+        fps=round(report.frames / seconds, 1),
+    )
+    if report.path is not None and report.successes:
+        row["verification"] = _verified(report.path, bddl)
+    if rate_steps:
+        row["raw_fps"] = round(_raw_rate(bddl, rate_steps), 1)
+    return row
+
+
+def _files(args: argparse.Namespace) -> list[str]:
+    from aas_plan.libero_paths import bddl_dir
+
+    if args.tasks:
+        listing = Path(args.tasks)
+        lines = [ln.strip() for ln in listing.read_text().splitlines()]
+        names = [ln for ln in lines if ln and not ln.startswith("#")]
+        found = []
+        for name in names:
+            for base in (listing.parent, bddl_dir()):
+                if (base / name).exists():
+                    found.append(str(base / name))
+                    break
+            else:
+                raise SystemExit(f"{listing}: no such task file {name!r}")
+        return found
+    return [str(f) for suite in args.suites for f in sorted((bddl_dir() / suite).glob("*.bddl"))]
+
+
+def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    ok = sum(r["successes"] for r in rows)
+    tried = sum(r["attempts"] for r in rows)
+    recoveries = [k for r in rows for k in r.get("recoveries", [])]
+    verification: dict[str, int] = defaultdict(int)
+    for r in rows:
+        for key, value in r.get("verification", {}).items():
+            verification[key] += value
+    frames = sum(r.get("frames", 0) for r in rows)
+    seconds = sum(r.get("seconds", 0.0) for r in rows)
+    # the raw rate each task's frames would have taken at, weighted by those frames
+    raw_seconds = sum(r.get("frames", 0) / r["raw_fps"] for r in rows if r.get("raw_fps"))
+    raw_frames = sum(r.get("frames", 0) for r in rows if r.get("raw_fps"))
+    return {
+        "successes": ok,
+        "attempts": tried,
+        "rate": round(ok / tried, 3) if tried else 0.0,
+        "crashes": sum(1 for r in rows if "crash" in r),
+        "rollouts_with_recoveries": sum(1 for k in recoveries if k),
+        "recoveries": sum(recoveries),
+        "segments_verified": f"{verification['verified']} / {verification['segments']}",
+        "verified_fraction": round(verification["verified"] / verification["segments"], 4)
+        if verification["segments"]
+        else None,
+        "failed_attempt_segments": verification["attempts_failed"],
+        "frames": frames,
+        "generated_fps": round(frames / seconds, 1) if seconds else 0.0,
+        "raw_env_fps": round(raw_frames / raw_seconds, 1) if raw_seconds else None,
+        "ratio_to_raw_env": round((frames / seconds) / (raw_frames / raw_seconds), 3)
+        if seconds and raw_seconds
+        else None,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--seeds", type=int, default=10)
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--out", default=None, help="keep the HDF5 files here (default: a temporary folder)")
     parser.add_argument("--suites", nargs="+", default=["libero_goal", "libero_10"])
+    parser.add_argument("--tasks", default=None, help="a file listing BDDL files, one per line")
+    parser.add_argument("--seeds", type=int, default=10, help="rollouts per task")
+    parser.add_argument("--first", type=int, default=0, help="the first init state (or reset seed)")
+    parser.add_argument("--init", choices=["libero", "sampled"], default="libero")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rate-steps", type=int, default=100, help="env steps timing the raw rate per task")
+    parser.add_argument("--out", default=None, help="keep the HDF5 files here (default: a temporary folder)")
     args = parser.parse_args()
-    from aas_plan.libero_paths import bddl_dir
-
-    files = [str(f) for suite in args.suites for f in sorted((bddl_dir() / suite).glob("*.bddl"))]
+    files = _files(args)
     out = args.out or tempfile.mkdtemp(prefix="aas-generate-")
     Path(out).mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    jobs = [(f, args.seeds, args.first, args.init, out, args.rate_steps) for f in files]
     with ProcessPoolExecutor(args.workers) as pool:
-        tasks = list(pool.map(_task, [(f, args.seeds, out) for f in files]))
-    wall = time.perf_counter() - start
-    rate = _env_rate(files[0])
-    frames = sum(int(t["frames_written"]) for t in tasks)  # type: ignore[call-overload]
-    cpu = sum(float(t["seconds"]) for t in tasks)  # type: ignore[arg-type]
-    ok = sum(int(t["successes"]) for t in tasks)  # type: ignore[call-overload]
-    tried = sum(int(t["attempts"]) for t in tasks)  # type: ignore[call-overload]
+        rows = list(pool.map(_task, jobs))
+    by_suite: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for row in rows:
+        by_suite[row["suite"]].append(row)
     result = {
-        "tasks": tasks,
-        "success": {"successes": ok, "attempts": tried, "rate": round(ok / tried, 3) if tried else 0.0},
-        "by_suite": {
-            s: round(
-                sum(int(t["successes"]) for t in tasks if t["suite"] == s)  # type: ignore[call-overload]
-                / max(1, sum(int(t["attempts"]) for t in tasks if t["suite"] == s)),  # type: ignore[call-overload]
-                3,
-            )
-            for s in args.suites
-        },
-        "frames_written": frames,
-        "wall_seconds": round(wall, 1),
-        "workers": args.workers,
-        "generated_frames_per_second_per_worker": round(frames / cpu, 1) if cpu else 0.0,
-        "env_steps_per_second_raw": round(rate, 1),
-        "ratio_generation_to_raw_env": round((frames / cpu) / rate, 3) if cpu else 0.0,
+        "args": {k: v for k, v in vars(args).items() if k != "out"},
+        "total": _summary(rows),
+        "by_suite": {suite: _summary(part) for suite, part in by_suite.items()},
+        "wall_seconds": round(time.perf_counter() - start, 1),
+        "tasks": rows,
         "out": out,
     }
     json.dump(result, sys.stdout, indent=2)

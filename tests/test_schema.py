@@ -61,7 +61,6 @@ def _op(**changes: object) -> Operator:
         "params": (Param(name="?x", type="thing"),),
         "pre": (Lit(predicate="p", args=("?x",)),),
         "add": (Lit(predicate="q", args=("?x",)),),
-        "termination": (Lit(predicate="q", args=("?x",)),),
         "duration": Duration(min_frames=1, max_frames=5),
         "template": "poke the {x}",
     }

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
-from collections.abc import Iterator
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
 
 from aas_plan.bddl.model import Atom, Scene
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
-from aas_plan.schema.model import Lit
+from aas_plan.schema.model import Lit, Operator
 
 Fact = tuple[str, ...]
 
@@ -69,10 +69,35 @@ class Problem:
     init: frozenset[Fact]
     goal: tuple[Fact, ...]
     readable: dict[str, str] = field(default_factory=dict)
-    #: Workspace areas (table regions): too plain to name in "pick up the … from the …".
+    #: Workspace areas (table regions) and the table itself: too plain to name in "pick up the …
+    #: from the …".
     plain: frozenset[str] = frozenset()
     #: Goal facts that became schema facts, with the LIBERO atom each came from.
     goal_sources: tuple[tuple[Fact, Atom], ...] = ()
+    #: The task's name and instruction (the BDDL file's), for plans made from this problem.
+    task: str = ""
+    language: str = ""
+
+    def at_state(self, facts: Iterable[Fact], static: Iterable[str]) -> Problem:
+        """The same problem from another state: its static facts (predicates in ``static``, the
+        scene's capabilities) and ``facts`` observed in place of the rest, e.g. on a live sim."""
+        keep = set(static)
+        fixed = {f for f in self.init if f[0] in keep}
+        return replace(self, init=frozenset(fixed | {f for f in facts if f[0] not in keep}))
+
+
+def apply(op: Operator, args: Sequence[str], state: frozenset[Fact]) -> frozenset[Fact] | None:
+    """The state after ground operator ``op(args)`` (all parameters, implied ones included), or
+    None where its preconditions do not hold: STRIPS progression, the planners' own semantics."""
+    bound = dict(zip((p.name for p in op.params), args, strict=True))
+
+    def ground(lit: Lit) -> Fact:
+        return (lit.predicate, *(bound[a] for a in lit.args))
+
+    for lit in op.pre:
+        if (ground(lit) in state) != lit.positive:
+            return None
+    return (state - {ground(x) for x in op.delete}) | {ground(x) for x in op.add}
 
 
 class SceneError(ValueError):
@@ -144,6 +169,7 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
     for name, category in scene.fixtures.items():
         objects[name] = "fixture"
         if category in catalog.workspaces:
+            facts.add(("support", name))  # the table or floor itself, anywhere on it
             continue
         cat = catalog.category(category)
         if cat.openable:
@@ -201,6 +227,9 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
         init=frozenset(facts),
         goal=tuple(f for f, _ in goal_sources),
         readable=_readable(scene, catalog),
-        plain=frozenset(f[1] for f in facts if f[0] == "zone"),
+        plain=frozenset(f[1] for f in facts if f[0] == "zone")
+        | {n for n, c in scene.fixtures.items() if c in catalog.workspaces},
         goal_sources=tuple(goal_sources),
+        task=scene.task_name,
+        language=scene.language,
     )

@@ -13,26 +13,13 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from aas_plan.domain.facts import Fact, FactIndex, Problem
+from aas_plan.domain.facts import Fact, FactIndex, Problem, apply
 from aas_plan.htn.model import HTNDomain, TaskNode
-from aas_plan.schema.model import Lit, Operator
 
 #: Nesting limit: LIBERO's methods nest four deep; a cyclic method set stops here.
 MAX_DEPTH = 32
 #: How many decompositions of one goal task are tried at one point before the next order.
 ALTERNATIVES = 4
-
-
-def _apply(op: Operator, args: tuple[str, ...], state: frozenset[Fact]) -> frozenset[Fact] | None:
-    bound = dict(zip((p.name for p in op.params), args, strict=True))
-
-    def ground(lit: Lit) -> Fact:
-        return (lit.predicate, *(bound[a] for a in lit.args))
-
-    for lit in op.pre:
-        if (ground(lit) in state) != lit.positive:
-            return None
-    return (state - {ground(x) for x in op.delete}) | {ground(x) for x in op.add}
 
 
 @dataclass(frozen=True)
@@ -52,7 +39,7 @@ class _Search:
             return
         (name, args), rest = calls[0], calls[1:]
         if self.domain.task(name) is None:
-            after = _apply(self.domain.schema.operator(name), args, state)
+            after = apply(self.domain.schema.operator(name), args, state)
             if after is None:
                 return
             node = TaskNode(name, args, None, (), step, step + 1)

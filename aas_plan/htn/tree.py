@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import scene_problem
+from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.up import up_problem
 from aas_plan.htn.decompose import decompose_problem, leaves
 from aas_plan.htn.libero import LIBERO_HTN
@@ -56,13 +56,17 @@ class TaskTree:
         return "\n".join(lines)
 
 
-def decompose(scene: Scene, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
-    """Decompose the scene's goal into the schema's atomic steps; the flat plan is UP-validated."""
-    task = scene.task_name
-    try:
-        problem = scene_problem(scene)
-    except ValueError as err:  # a goal with or/not, or a category the catalog lacks
-        return NoPlan(task=task, planner="htn", reason=str(err))
+def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
+    """Decompose the goal of a scene (or of a `Problem`) into the schema's atomic steps; the flat
+    plan is UP-validated."""
+    if isinstance(source, Problem):
+        problem, task = source, source.task
+    else:
+        task = source.task_name
+        try:
+            problem = scene_problem(source)
+        except ValueError as err:  # a goal with or/not, or a category the catalog lacks
+            return NoPlan(task=task, planner="htn", reason=str(err))
     blocked = blocked_goals(problem)
     if blocked:
         return NoPlan(task=task, planner="htn", reason="goal out of reach", blocked=tuple(blocked))
@@ -74,7 +78,7 @@ def decompose(scene: Scene, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan
     ground = [(n.name, *n.args) for n in leaves(roots)]
     plan = Plan(
         task=task,
-        language=scene.language,
+        language=problem.language,
         planner="htn",
         steps=steps_of(domain.schema, problem, ground),
         validation=validate(up_problem(domain.schema, problem), ground),

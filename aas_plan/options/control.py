@@ -8,6 +8,8 @@ from collections.abc import Iterator
 import mujoco
 import numpy as np
 
+from aas_plan.sim.replay import ROBOT_PREFIXES
+
 #: OSC_POSE's default output scale: action 1 = 5 cm of position, 0.5 rad of rotation.
 POS_SCALE = 0.05
 ROT_SCALE = 0.5
@@ -59,9 +61,7 @@ class Arm:
         self.bodies = {
             b
             for b in range(model.nbody)
-            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(
-                ("robot0_", "gripper0_", "mount0_")
-            )
+            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(ROBOT_PREFIXES)
         }
 
     @property

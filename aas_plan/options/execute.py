@@ -1,6 +1,14 @@
-"""Run a plan's options in sequence on a live env: each option's policy until it ends, then its
-termination β (the operator's termination literals on the sim predicates, and for every
-operator but pick a gripper that touches nothing) or its timeout."""
+"""Run a plan's options on a live env, monitored.
+
+Each option runs its policy until its termination β holds — every declared effect of its
+operator on the sim predicates, and for an option that lets go a gripper that touches nothing —
+or its time limit passes. After each option the facts are read off the live state; where the
+option did not get there, or the rest of the plan no longer reaches the goal from what is
+observed (a slipped grasp, a drawer not quite shut, something knocked over), the task is planned
+again from the observed facts and execution goes on with the new plan, at most
+``max_recoveries`` times. The episode keeps every option that ran, in order: its ground truth is
+what happened.
+"""
 
 from __future__ import annotations
 
@@ -9,23 +17,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aas_plan.domain.facts import Fact
+from aas_plan.domain.facts import Fact, apply
 from aas_plan.options.policies import POLICIES
 from aas_plan.options.world import World
-from aas_plan.planning.result import Plan
+from aas_plan.planning.planners import plan as make_plan
+from aas_plan.planning.result import NoPlan, Plan, Step
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
-from aas_plan.sim.verify import bind, literal_checks
+from aas_plan.sim.verify import bind, fact_text, literal_checks
 
 #: ``step(action)`` advances the env by one control step.
 StepFn = Callable[[np.ndarray], object]
+#: How often a rollout may plan again from what it observes (recoveries), by default.
+MAX_RECOVERIES = 2
+#: Once its policy has ended, an option waits this many frames at most for β (things settling).
+SETTLE_FRAMES = 15
 
 
 @dataclass
 class OptionRun:
-    """How one option went: its frames ``[start, end]``, whether β held, and why not."""
+    """How one option went: its step, its frames ``[start, end]``, whether β held (at ``end``),
+    and why not."""
 
-    step: str
+    step: Step
     start: int
     end: int
     terminated: bool
@@ -34,11 +48,18 @@ class OptionRun:
 
 @dataclass
 class Episode:
-    """States and actions of a run (``states[t]`` before ``actions[t]``) and its options."""
+    """States and actions of a run (``states[t]`` before ``actions[t]``), the options that ran
+    and how often the task was planned again from observed facts."""
 
     states: list[np.ndarray] = field(default_factory=list)
     actions: list[np.ndarray] = field(default_factory=list)
     options: list[OptionRun] = field(default_factory=list)
+    recoveries: int = 0
+    #: Empty when the last plan ran to its end; else why execution stopped.
+    stopped: str = ""
+    #: The plan made from the facts observed before the first option, where the given one did
+    #: not fit them; None when it did.
+    initial_plan: Plan | None = None
 
     @property
     def boundaries(self) -> list[int]:
@@ -47,18 +68,78 @@ class Episode:
 
     @property
     def completed(self) -> bool:
-        """Every option reached its termination condition."""
-        return bool(self.options) and all(o.terminated for o in self.options)
+        """The last plan ran to its end, its last option reaching its termination condition."""
+        return bool(self.options) and not self.stopped and self.options[-1].terminated
 
 
 def termination(op: Operator, binding: dict[str, str]) -> list[tuple[Fact, bool]]:
-    """The operator's termination literals, ground, with the truth value each must have."""
+    """β ground: each declared effect with the truth value it must have (add true, delete false)."""
     return literal_checks(op.termination, binding)
 
 
-def _done(w: World, checks: Sequence[tuple[Fact, bool]], lets_go: bool) -> bool:
-    """β: the termination literals hold, and an option that lets go has left the arm clear."""
-    return all(w.holds(fact) == value for fact, value in checks) and (not lets_go or w.arm_clear())
+def reaches(schema: Schema, state: frozenset[Fact], steps: Sequence[Step], goal: Sequence[Fact]) -> bool:
+    """Whether ``steps`` (ground) apply one after another from ``state`` and end with ``goal`` true."""
+    for step in steps:
+        after = apply(schema.operator(step.op), step.ground or step.args, state)
+        if after is None:
+            return False
+        state = after
+    return all(g in state for g in goal)
+
+
+class _Runner:
+    """One episode's bookkeeping: record a frame, run one option."""
+
+    def __init__(self, w: World, step_env: StepFn, schema: Schema, episode: Episode) -> None:
+        self.w, self.step_env, self.schema, self.episode = w, step_env, schema, episode
+        self.static = {p.name for p in schema.predicates if p.static}
+
+    def act(self, action: np.ndarray) -> None:
+        self.episode.states.append(self.w.state())
+        self.episode.actions.append(np.asarray(action, dtype=float))
+        self.step_env(action)
+
+    def frames(self) -> int:
+        return len(self.episode.actions)
+
+    def done(self, checks: Sequence[tuple[Fact, bool]], lets_go: bool) -> bool:
+        """β: every effect holds, and an option that lets go has left the arm clear."""
+        w = self.w
+        return all(w.holds(f) == v for f, v in checks) and (not lets_go or w.arm_clear())
+
+    def run(self, step: Step, limit: int) -> OptionRun:
+        """The step's policy, then holding still until β or ``limit`` frames; the frame on which
+        β first holds is the option's last (its action holds the pose), so the segment's end
+        state shows the effects."""
+        w, op = self.w, self.schema.operator(step.op)
+        binding = bind(op, step.args, w.problem, self.static)
+        checks = termination(op, binding)
+        lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
+        start = self.frames()
+        w.tries[str(step)] += 1
+        reason = ""
+        try:
+            for action in POLICIES[step.op](w, *step.args):
+                if self.frames() - start >= limit - 1:
+                    reason = f"timed out after {limit} frames"
+                    break
+                self.act(action)
+            done = self.done(checks, lets_go)
+            if done:
+                reason = ""  # cut off at the limit, but it got there
+            waited = 0
+            while not done and not reason and self.frames() - start < limit - 1 and waited < SETTLE_FRAMES:
+                waited += 1
+                self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))
+                done = self.done(checks, lets_go)
+        except Exception as err:  # a manipulation the options cannot do fails the option, never the run
+            done, reason = False, f"{type(err).__name__}: {err}"
+        if not done and not reason:
+            failing = [("" if v else "not ") + fact_text(f) for f, v in checks if w.holds(f) != v]
+            reason = "termination not reached: " + ("; ".join(failing) or "the arm still touches something")
+        if done or self.frames() == start:
+            self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))  # the β frame (or an empty option's one)
+        return OptionRun(step, start, self.frames() - 1, done, reason)
 
 
 def execute(
@@ -68,46 +149,44 @@ def execute(
     schema: Schema = LIBERO_SCHEMA,
     episode: Episode | None = None,
     reserve_last: int = 0,
+    max_recoveries: int = MAX_RECOVERIES,
+    planner: str = "pyperplan",
 ) -> Episode:
-    """Run every step of ``plan``; stop at the first option that fails to terminate in time.
-    Each option may run for its operator's ``max_frames`` (the last one ``reserve_last`` fewer,
-    leaving room for frames the caller appends)."""
+    """Run ``plan`` with execution monitoring (see the module docstring). Each option may run
+    for its operator's ``max_frames``; the last step of a plan ``reserve_last`` fewer, leaving
+    room for frames the caller appends."""
     episode = episode or Episode()
-    static = {p.name for p in schema.predicates if p.static}
-
-    def act(action: np.ndarray) -> None:
-        episode.states.append(w.state())
-        episode.actions.append(np.asarray(action, dtype=float))
-        step_env(action)
-
-    for index, step in enumerate(plan.steps):
+    runner = _Runner(w, step_env, schema, episode)
+    remaining = list(plan.steps)
+    here = w.problem.at_state(w.observe(), runner.static)
+    if not reaches(schema, here.init, remaining, w.problem.goal):
+        # the scene is not quite as its task file says (LIBERO's init states leave a drawer short
+        # of Open, an object off its zone): plan from what is there, so every step's
+        # preconditions hold where it starts
+        found = make_plan(here, planner, schema=schema)
+        if not isinstance(found, NoPlan):
+            remaining = list(found.steps)
+            episode.initial_plan = found
+    while remaining:
+        step = remaining.pop(0)
         op = schema.operator(step.op)
-        binding = bind(op, step.args, w.problem, static)
-        checks = termination(op, binding)
-        lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
-        start = len(episode.actions)
-        limit = op.duration.max_frames - (reserve_last if index == len(plan.steps) - 1 else 0)
-        reason = ""
-        try:
-            for action in POLICIES[step.op](w, *step.args):
-                if len(episode.actions) - start >= limit:
-                    reason = f"timed out after {limit} frames"
-                    break
-                act(action)
-        except (ValueError, KeyError) as err:
-            reason = str(err)
-        done = _done(w, checks, lets_go)
-        if done:
-            reason = ""  # cut off at the limit, but it got there
-        while not done and not reason and len(episode.actions) - start < limit:
-            act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))
-            done = _done(w, checks, lets_go)
-        if not done and not reason:
-            failing = [
-                f"{'' if v else 'not '}{f[0]}({', '.join(f[1:])})" for f, v in checks if w.holds(f) != v
-            ]
-            reason = "termination not reached: " + "; ".join(failing)
-        episode.options.append(OptionRun(str(step), start, len(episode.actions) - 1, done, reason))
-        if not done:
-            break
+        limit = op.duration.max_frames - (0 if remaining else reserve_last)
+        run = runner.run(step, limit)
+        episode.options.append(run)
+        here = w.problem.at_state(w.observe(), runner.static)
+        if run.terminated and reaches(schema, here.init, remaining, w.problem.goal):
+            continue
+        if episode.recoveries >= max_recoveries:
+            if not run.terminated:
+                episode.stopped = f"{step}: {run.reason} (after {episode.recoveries} recoveries)"
+                break
+            continue  # the plan may still work in the world even where the model says not
+        found = make_plan(here, planner, schema=schema)
+        if isinstance(found, NoPlan):
+            if not run.terminated:
+                episode.stopped = f"{step}: {run.reason}; no plan from the observed state: {found.message}"
+                break
+            continue
+        episode.recoveries += 1
+        remaining = list(found.steps)
     return episode

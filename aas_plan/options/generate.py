@@ -16,7 +16,7 @@ import numpy as np
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.parser import load_bddl
 from aas_plan.libero_paths import libero_root
-from aas_plan.options.execute import Episode, execute
+from aas_plan.options.execute import MAX_RECOVERIES, Episode, execute
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan
@@ -37,16 +37,27 @@ class Rollout:
     episode: Episode
     model_xml: str
     obs: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    #: An error that ended the rollout outside the options (the env itself), as text.
+    error: str = ""
 
-    def segmentation(self, plan: Plan, demo_id: str) -> Segmentation | None:
-        """The ground truth: each option's frames (the last one also holds the final frame)."""
+    @property
+    def reason(self) -> str:
+        """Why a failed rollout failed ("" for a success)."""
+        if self.success:
+            return ""
+        return self.episode.stopped or self.error or "goal not reached"
+
+    def segmentation(self, demo_id: str) -> Segmentation | None:
+        """The ground truth: every option that ran, in order, over its frames (the last one also
+        holds the final frame); None when execution stopped before its plan's end."""
         if not self.episode.completed:
             return None
         T = len(self.episode.states)
         runs = self.episode.options
+        ends = [r.end for r in runs[:-1]] + [T - 1]
         segments = [
-            Segment(op=s.op, args=s.args, start=r.start, end=(r.end if i < len(runs) - 1 else T - 1))
-            for i, (s, r) in enumerate(zip(plan.steps, runs, strict=True))
+            Segment(op=r.step.op, args=r.step.args, start=r.start, end=end)
+            for r, end in zip(runs, ends, strict=True)
         ]
         return Segmentation(demo=demo_id, T=T, segments=tuple(segments))
 
@@ -101,9 +112,12 @@ def rollouts(
     images: bool = False,
     scene: Scene | None = None,
     plan: Plan | None = None,
+    max_recoveries: int = MAX_RECOVERIES,
 ) -> Iterator[Rollout]:
     """Run the plan ``n`` times; rollout ``i`` starts from LIBERO's init state ``(seed + i) mod 50``
-    (or a reset with seed ``seed + i`` when the task has none or ``init="sampled"``)."""
+    (or a reset with seed ``seed + i`` when the task has none or ``init="sampled"``). A rollout
+    that the options or the env cannot complete is a failed rollout with its reason, never an
+    exception."""
     path = os.fspath(bddl)
     scene = scene or load_bddl(path)
     if plan is None:
@@ -112,35 +126,55 @@ def rollouts(
             raise ValueError(f"{path}: no plan: {found.message}")
         plan = found
     states = init_states(path) if init == "libero" else None
-    env = _env(path, images)
+    env = None
     try:
         for i in range(n):
-            env.seed(seed + i)
-            env.reset()
-            label = f"sampled:{seed + i}"
-            if states is not None:
-                k = (seed + i) % len(states)
-                env.set_init_state(states[k])
-                label = f"libero:{k}"
-            for _ in range(SETTLE_STEPS):
-                env.step(np.zeros(7))
-            # rebuild from the saved XML with the state restored, as LIBERO's recorders do
-            xml = env.sim.model.get_xml()
-            flat = env.sim.get_state().flatten()
-            env.env.reset_from_xml_string(xml)
-            env.sim.set_state_from_flattened(flat)
-            env.sim.forward()
-            world = World(env.sim.model._model, env.sim.data._data, scene)
-            record = _Recorder(env, images)
-            episode = execute(world, record, plan, reserve_last=1)
-            episode.states.append(world.state())  # the final frame, after the last action
-            episode.actions.append(np.zeros(7))
-            if images:
-                record(np.zeros(7))  # the final frame's images
-            success = bool(env.env._check_success()) and episode.completed
-            yield Rollout(i, label, success, episode, xml, record.obs)
+            label = f"sampled:{seed + i}" if states is None else f"libero:{(seed + i) % len(states)}"
+            try:
+                env = env or _env(path, images)
+                yield _rollout(env, scene, plan, i, seed + i, states, label, images, max_recoveries)
+            except Exception as err:  # the env itself failed (e.g. an unstable simulation)
+                if env is not None:
+                    env.close()
+                env = None  # a fresh one for the next rollout
+                yield Rollout(i, label, False, Episode(), "", error=f"{type(err).__name__}: {err}")
     finally:
-        env.close()
+        if env is not None:
+            env.close()
+
+
+def _rollout(
+    env: Any,
+    scene: Scene,
+    plan: Plan,
+    index: int,
+    seed: int,
+    states: np.ndarray | None,
+    label: str,
+    images: bool,
+    max_recoveries: int,
+) -> Rollout:
+    env.seed(seed)
+    env.reset()
+    if states is not None:
+        env.set_init_state(states[seed % len(states)])
+    for _ in range(SETTLE_STEPS):
+        env.step(np.zeros(7))
+    # rebuild from the saved XML with the state restored, as LIBERO's recorders do
+    xml = env.sim.model.get_xml()
+    flat = env.sim.get_state().flatten()
+    env.env.reset_from_xml_string(xml)
+    env.sim.set_state_from_flattened(flat)
+    env.sim.forward()
+    world = World(env.sim.model._model, env.sim.data._data, scene)
+    record = _Recorder(env, images)
+    episode = execute(world, record, plan, reserve_last=1, max_recoveries=max_recoveries)
+    episode.states.append(world.state())  # the final frame, after the last action
+    episode.actions.append(np.zeros(7))
+    if images:
+        record(np.zeros(7))  # the final frame's images
+    success = bool(env.env._check_success()) and episode.completed
+    return Rollout(index, label, success, episode, xml, record.obs)
 
 
 @dataclass(frozen=True)
@@ -152,6 +186,10 @@ class GenerationReport:
     attempts: int
     successes: int
     failures: tuple[str, ...]
+    #: Per rollout, how often it planned again from observed facts.
+    recoveries: tuple[int, ...] = ()
+    #: Frames simulated over every rollout, failed ones included.
+    frames: int = 0
 
     @property
     def success_rate(self) -> float:
@@ -167,6 +205,7 @@ def generate(
     images: bool = False,
     keep_failures: bool = False,
     progress: Callable[[Rollout], None] | None = None,
+    max_recoveries: int = MAX_RECOVERIES,
 ) -> GenerationReport:
     """Generate ``n`` rollouts of the task and write the successful ones (all with
     ``keep_failures``) as LIBERO-format HDF5 with the ground-truth segmentation of each demo in
@@ -178,26 +217,30 @@ def generate(
         raise ValueError(f"{path}: no plan: {found.message}")
     records: list[DemoRecord] = []
     failures: list[str] = []
-    successes = 0
-    for roll in rollouts(path, n, seed, init, images, scene, found):
+    recoveries: list[int] = []
+    successes = frames = 0
+    for roll in rollouts(path, n, seed, init, images, scene, found, max_recoveries):
         if progress:
             progress(roll)
         successes += roll.success
+        recoveries.append(roll.episode.recoveries)
+        frames += len(roll.episode.states)
         if not roll.success:
-            why = [o.reason for o in roll.episode.options if not o.terminated] or ["goal not reached"]
-            failures.append(f"rollout {roll.index} ({roll.init}): {why[0]}")
-            if not keep_failures:
+            failures.append(f"rollout {roll.index} ({roll.init}): {roll.reason}")
+            if not keep_failures or not roll.episode.states:
                 continue
         demo_id = f"demo_{len(records)}"
-        truth = roll.segmentation(found, demo_id)
+        truth = roll.segmentation(demo_id)
         T = len(roll.episode.states)
         attrs: dict[str, Any] = {
             "success": roll.success,
             "init": roll.init,
             "boundaries": roll.episode.boundaries,
+            "recoveries": roll.episode.recoveries,
             "options": [
                 {
-                    "step": o.step,
+                    "step": str(o.step),
+                    "text": o.step.text,
                     "start": o.start,
                     "end": o.end,
                     "terminated": o.terminated,
@@ -247,4 +290,6 @@ def generate(
                 "generator": "aas_plan.options",
             },
         )
-    return GenerationReport(written, scene.task_name, n, successes, tuple(failures))
+    return GenerationReport(
+        written, scene.task_name, n, successes, tuple(failures), tuple(recoveries), frames
+    )

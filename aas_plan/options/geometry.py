@@ -19,6 +19,8 @@ HAND_HALF_LENGTH = 0.10  # the hand along the closing direction
 HAND_HALF_WIDTH = 0.032  # and across it
 CLEARANCE = 0.006  # kept between a finger and anything it must pass
 SAMPLE = 0.004  # spacing of the points a finger's footprint is checked at
+PER_YAW = 3  # grasp candidates kept per yaw
+SPREAD = 0.015  # at least this far apart (m)
 _GROUP0 = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
 
 
@@ -121,12 +123,16 @@ def height_map(
 
 @dataclass(frozen=True)
 class Grasp:
-    """A top-down pinch: grip-site position, yaw of the closing direction, and how deep it holds."""
+    """A top-down pinch: grip-site position, yaw of the closing direction, how deep it holds, how
+    wide a part the fingers close on, how far each finger stands open on the way down, and its
+    score (higher is better)."""
 
     pos: np.ndarray
     yaw: float
     depth: float
     width: float
+    half_open: float = HALF_OPEN
+    score: float = 0.0
 
 
 def plan_grasp(
@@ -139,9 +145,28 @@ def plan_grasp(
     yaws: Sequence[float] | None = None,
     clearance: float = CLEARANCE,
 ) -> Grasp:
-    """The best top-down pinch of the chosen geoms on ``hmap``: fingers descend beside the object
-    (clear of everything, above ``floor``), close across something of the object at that height.
-    Scored by depth, closeness to ``center`` (the object's centre of mass) and to ``prefer_yaw``."""
+    """The best top-down pinch of the chosen geoms on ``hmap`` (the first of `grasp_candidates`)."""
+    found = grasp_candidates(hmap, center, floor, prefer_yaw, max_depth, half_open, yaws, clearance)
+    if not found:
+        raise ValueError("no top-down pinch fits the object")
+    return found[0]
+
+
+def grasp_candidates(
+    hmap: HeightMap,
+    center: np.ndarray,
+    floor: float,
+    prefer_yaw: float = 0.0,
+    max_depth: float = 0.03,
+    half_open: float = HALF_OPEN,
+    yaws: Sequence[float] | None = None,
+    clearance: float = CLEARANCE,
+    per_yaw: int = PER_YAW,
+) -> list[Grasp]:
+    """Top-down pinches of the chosen geoms on ``hmap``, best first: fingers descend beside the
+    object (clear of everything, above ``floor``), close across something of the object at that
+    height. Scored by depth, closeness to ``center`` (the object's centre of mass) and to
+    ``prefer_yaw``; the best ``per_yaw`` spots (at least ``SPREAD`` apart) of each yaw."""
     cells = np.stack(np.meshgrid(hmap.x, hmap.y, indexing="ij"), -1).reshape(-1, 2)
     own = hmap.mine.reshape(-1)
     if not own.any():
@@ -159,7 +184,7 @@ def plan_grasp(
             for b in np.arange(-HAND_HALF_WIDTH, HAND_HALF_WIDTH + 1e-9, SAMPLE)
         ]
     )
-    best: tuple[float, Grasp] | None = None
+    found: list[Grasp] = []
     for yaw in yaws if yaws is not None else np.arange(12) * np.pi / 12:
         d = np.array([np.cos(yaw), np.sin(yaw)])
         n = np.array([-d[1], d[0]])
@@ -188,10 +213,14 @@ def plan_grasp(
         off = np.linalg.norm(candidates - center[:2], axis=1)
         turn = abs((yaw - prefer_yaw + np.pi / 2) % np.pi - np.pi / 2)
         score = np.where(ok, 10 * np.minimum(depth, 0.025) - 1.0 * off - 0.01 * turn, -np.inf)
-        i = int(np.argmax(score))
-        if best is None or score[i] > best[0]:
+        taken: list[np.ndarray] = []
+        for i in np.argsort(-score):
+            if not np.isfinite(score[i]) or len(taken) == per_yaw:
+                break
+            if any(np.linalg.norm(candidates[i] - t) < SPREAD for t in taken):
+                continue
+            taken.append(candidates[i])
             pos = np.array([*candidates[i], z[i]])
-            best = (float(score[i]), Grasp(pos, float(yaw), float(depth[i]), float(width[i])))
-    if best is None:
-        raise ValueError("no top-down pinch fits the object")
-    return best[1]
+            found.append(Grasp(pos, float(yaw), float(depth[i]), float(width[i]), half_open, float(score[i])))
+    found.sort(key=lambda g: -g.score)
+    return found

@@ -4,12 +4,29 @@ go over whatever lies on the way, descend, close."""
 from __future__ import annotations
 
 import logging
-from collections.abc import Generator
+from collections.abc import Generator, Sequence
 
 import numpy as np
 
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_yaw, rise_to, set_opening
-from aas_plan.options.geometry import CLEARANCE, HAND_ABOVE_SITE, geom_points, height_map, plan_grasp
+from aas_plan.options.control import (
+    CLOSE,
+    OPEN,
+    Action,
+    hold,
+    move,
+    nearest_yaw,
+    rise_to,
+    set_opening,
+    top_down,
+)
+from aas_plan.options.geometry import (
+    CLEARANCE,
+    HAND_ABOVE_SITE,
+    Grasp,
+    geom_points,
+    grasp_candidates,
+    height_map,
+)
 from aas_plan.options.world import World
 
 log = logging.getLogger(__name__)
@@ -17,47 +34,124 @@ log = logging.getLogger(__name__)
 APPROACH = 0.06  # hover this far above what is to be grasped
 RETREAT = 0.07  # rise this much after letting go
 DESCENT = 0.015  # requested step (m) on the way down to a grasp: slow enough to stay on line
+OPENINGS = (0.04, 0.03, 0.022)  # finger openings (m, each from the centre) a pinch may descend with
+CHECKED = 12  # grasp candidates checked on the model, best first, before the best is taken anyway
+TILT_CHECKED = 4  # and of those, leaning at each tilt
+ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything at a grasp (m)
+
+
+def _tilt(axis: int, angle: float) -> np.ndarray:
+    """A rotation by ``angle`` about the grip frame's own x (closing) or y axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    if axis == 0:
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+#: How a pinch may lean off the vertical when straight down is blocked (a bowl by a cabinet):
+#: about the closing axis or across it, the least first.
+TILTS = tuple(_tilt(axis, angle) for angle in (0.26, -0.26, 0.52, -0.52) for axis in (1, 0))
+
+
+def approach_start(grasp: Grasp, frame: np.ndarray, top: float) -> np.ndarray:
+    """Where the descent to a grasp starts: back along the approach axis up to height ``top``."""
+    approach = frame[:, 2]
+    back = max(top - grasp.pos[2], APPROACH) / max(-float(approach[2]), 0.5)
+    start: np.ndarray = grasp.pos - approach * back
+    return start
+
+
+def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
+    """Whether the arm can come down the approach axis from `approach_start` to the grasp in
+    ``frame`` with the fingers open as the grasp has them, by the model: every pose on the way
+    within reach and nothing of the robot touching anything (the arm's links with
+    ``ARM_CLEARANCE`` to spare)."""
+    opening = grasp.half_open
+    probe = w.probe_now()
+    start = probe.solve(approach_start(grasp, frame, top), frame, probe.q, rest=w.home_q)
+    if start is None:
+        return False
+    end = probe.free_path([(grasp.pos, frame)], start, opening, step=0.02)
+    if end is None:
+        return False
+    links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    return not probe.touches(end, opening, clearance=ARM_CLEARANCE, geoms=links)
+
+
+def _choose(w: World, found: list[Grasp], yaws: list[float], top: float) -> tuple[Grasp, np.ndarray]:
+    """The best grasp the model admits straight down; else, leaning, the best that it admits so;
+    else the best by the height map, as it is."""
+    upright = [top_down(y) for y in yaws]
+    count = min(CHECKED, len(found))
+    for i in range(count):
+        if reachable(w, found[i], upright[i], top):
+            return found[i], upright[i]
+    for tilt in TILTS:
+        for i in range(min(TILT_CHECKED, count)):
+            frame = upright[i] @ tilt
+            if reachable(w, found[i], frame, top):
+                return found[i], frame
+    return found[0], upright[0]
 
 
 def pinch(
     w: World,
     geoms: np.ndarray,
     center: np.ndarray,
-    half_open: float = 0.04,
+    openings: Sequence[float] = OPENINGS,
     flip: bool = False,
     clearance: float = CLEARANCE,
     then: float = 0.0,
+    body: int | None = None,
 ) -> Generator[Action, None, bool]:
     """Approach from above, descend and close the fingers on ``geoms`` (a grasp planned on the
     current height map, ``clearance`` kept round the fingers, the wrist left room to turn the
-    yaw on by ``then``). False when the fingers were stopped on the way down (they did not close
-    then)."""
+    yaw on by ``then``). With the ``body`` the geoms belong to, a grasp already tried on it (in
+    its own frame: it may have moved since) is not tried again. False when the fingers were
+    stopped on the way down (they did not close then)."""
     arm, m, d = w.arm, w.model, w.data
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
     hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
-    grasp = plan_grasp(
-        hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half_open, clearance=clearance
+    found = sorted(
+        (
+            g
+            for half in openings
+            for g in grasp_candidates(
+                hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half, clearance=clearance
+            )
+        ),
+        key=lambda g: -g.score,
     )
-    yaw = nearest_yaw(grasp.yaw + (np.pi if flip else 0.0), arm.yaw, arm, then)
-    log.debug("grasp at %s yaw %.2f depth %.3f width %.3f", grasp.pos.round(3), yaw, grasp.depth, grasp.width)
-    above = np.array([*grasp.pos[:2], max(hi[2], grasp.pos[2]) + APPROACH])
+    if body is not None:
+        found = [g for g in found if not w.tried(body, g)] or found
+    if not found:
+        raise ValueError("no top-down pinch fits the object")
+    top = max(hi[2], max(g.pos[2] for g in found[:CHECKED])) + APPROACH
+    turned = [nearest_yaw(g.yaw + (np.pi if flip else 0.0), arm.yaw, arm, then) for g in found]
+    grasp, frame = _choose(w, found, turned, top)
+    if body is not None:
+        w.remember(body, grasp)
+    log.debug(
+        "grasp at %s depth %.3f width %.3f frame %s", grasp.pos.round(3), grasp.depth, grasp.width, frame
+    )
+    above = approach_start(grasp, frame, max(hi[2], grasp.pos[2]) + APPROACH)
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
     start = arm.pos
-    top = w.highest_between(start[:2], above[:2], 0.1, arm.bodies, step=0.008)
-    travel = top - HAND_ABOVE_SITE + 0.02 if top is not None else 0.0
+    highest = w.highest_between(start[:2], above[:2], 0.1, arm.bodies, step=0.008)
+    travel = highest - HAND_ABOVE_SITE + 0.02 if highest is not None else 0.0
     if travel > above[2]:  # go over at that height, then straight down
-        yield from rise_to(w.arm, travel, yaw, OPEN)
-        yield from move(arm, np.array([*above[:2], travel]), yaw, OPEN, tol=0.015)
-    yield from rise_to(w.arm, above[2], yaw, OPEN)
-    yield from move(arm, above, yaw, OPEN, tol=0.006, settle=True)
+        yield from rise_to(w.arm, travel, frame, OPEN)
+        yield from move(arm, np.array([*above[:2], travel]), frame, OPEN, tol=0.015)
+    yield from rise_to(w.arm, above[2], frame, OPEN)
+    yield from move(arm, above, frame, OPEN, tol=0.006, settle=True)
     grip = OPEN
-    if half_open < 0.039:
-        yield from set_opening(arm, half_open, above, yaw)
+    if grasp.half_open < 0.039:
+        yield from set_opening(arm, grasp.half_open, above, frame)
         grip = 0.0  # keep that opening on the way down
-    yield from move(arm, grasp.pos, yaw, grip, tol=0.005, max_step=DESCENT)
+    yield from move(arm, grasp.pos, frame, grip, tol=0.005, max_step=DESCENT)
     if arm.pos[2] > grasp.pos[2] + 0.012:
         log.debug("stopped %.3f m above the grasp at %s", arm.pos[2] - grasp.pos[2], arm.pos.round(3))
         return False
-    yield from hold(arm, grasp.pos, yaw, CLOSE, 8)
+    yield from hold(arm, grasp.pos, frame, CLOSE, 8)
     return True

@@ -3,15 +3,18 @@ names, and the schema's facts evaluated on the current state (through `Replay`).
 
 from __future__ import annotations
 
+from collections import Counter
+
 import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Fact, Problem, scene_problem
 from aas_plan.options.control import Arm
-from aas_plan.options.geometry import collision_geoms, geom_points, height_map, subtree
+from aas_plan.options.geometry import Grasp, collision_geoms, geom_points, height_map, subtree
+from aas_plan.options.reach import Probe
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.verify import SchemaFacts
+from aas_plan.sim.verify import SchemaFacts, observable_facts
 
 
 class World:
@@ -23,13 +26,25 @@ class World:
         self.replay = Replay(model, scene)
         self.problem: Problem = scene_problem(scene)
         self.facts = SchemaFacts(self.replay, self.problem)
+        self._observable = sorted(
+            f for f in observable_facts(self.problem) if all(self.replay.knows(a) for a in f[1:])
+        )
+        #: How often each step (``pick(bowl_1, …)``) has been started here: a retry may try otherwise.
+        self.tries: Counter[str] = Counter()
+        #: Grasps tried on each body, in its own frame (position, yaw): a retry takes another.
+        self._grasps: dict[int, list[tuple[np.ndarray, float]]] = {}
         #: Where the grip site starts (the reset posture): options that leave the arm in an
         #: unusual posture return here, so OSC's null space brings the joints back too.
         self.home = self.arm.pos
+        #: A private copy of the state for checking poses before the arm goes there, and the
+        #: reset posture of the joints (OSC's null space pulls toward it; so does the probe's IK).
+        self.probe = Probe(model, self.arm.site, robot_bodies=self.arm.bodies)
+        self.probe.sync(data)
+        self.home_q = self.probe.q
         #: Where each grasped object's origin sat from the grip site when the fingers closed on
         #: it, resting as it lay: a held object swings, a placement should aim as if it did not.
         self.held_offset: dict[str, np.ndarray] = {}
-        self._hand_geoms = {
+        self.hand_geoms = {
             int(g)
             for g in range(model.ngeom)
             if model.geom_bodyid[g] in self.arm.bodies
@@ -47,10 +62,39 @@ class World:
         self.replay.set_state(self.state())
         return self.facts.holds(fact, precondition)
 
+    def _in_frame(self, body: int, pos: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
+        rot = self.data.xmat[body].reshape(3, 3)
+        heading = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        return rot.T @ (pos - self.data.xpos[body]), yaw - heading
+
+    def remember(self, body: int, grasp: Grasp) -> None:
+        """Note a grasp tried on ``body`` (kept in the body's frame)."""
+        self._grasps.setdefault(body, []).append(self._in_frame(body, grasp.pos, grasp.yaw))
+
+    def tried(self, body: int, grasp: Grasp, near: float = 0.02, turn: float = 0.4) -> bool:
+        """Whether a grasp like this one (within ``near`` m and ``turn`` rad, a pinch being the
+        same turned by π) was tried on ``body`` before."""
+        pos, yaw = self._in_frame(body, grasp.pos, grasp.yaw)
+        for p, y in self._grasps.get(body, []):
+            dy = abs((yaw - y + np.pi / 2) % np.pi - np.pi / 2)
+            if float(np.linalg.norm(pos - p)) < near and dy < turn:
+                return True
+        return False
+
+    def probe_now(self) -> Probe:
+        """The probe, synced to the live state."""
+        self.probe.sync(self.data)
+        return self.probe
+
+    def observe(self) -> frozenset[Fact]:
+        """The schema facts that hold now, as a planner reads them to plan again from here."""
+        self.replay.set_state(self.state())
+        return self.facts.observe(self._observable)
+
     def arm_clear(self) -> bool:
         """Nothing of the scene touches the gripper now (an option that lets go ends so)."""
         self.replay.set_state(self.state())
-        data, hand = self.replay.data, self._hand_geoms
+        data, hand = self.replay.data, self.hand_geoms
         for i in range(data.ncon):
             g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
             if (g1 in hand) != (g2 in hand):

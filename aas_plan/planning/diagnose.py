@@ -18,7 +18,8 @@ def _blocker(problem: Problem, fact: Fact) -> str | None:
         thing = args[0]
         if problem.objects.get(thing) != "movable":
             return f"{_kind(problem, thing)} cannot be moved"
-        if not any(f[0] == "at" and f[1] == thing for f in init):
+        held = ("grasped", thing) in init
+        if not held and not any(f[0] == "at" and f[1] == thing for f in init):
             return f"{thing} has no initial place in :init, so it cannot be picked up"
         if pred == "on" and ("support", args[1]) not in init:
             return f"{_kind(problem, args[1])} is not a surface things can be put on"

@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import scene_problem
+from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.planning.diagnose import blocked_goals
@@ -95,13 +95,14 @@ def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
 
 
 def plan(
-    scene: Scene,
+    source: Scene | Problem,
     planner: str = "pyperplan",
     *,
     time_limit: float = DEFAULT_TIME_LIMIT,
     schema: Schema = LIBERO_SCHEMA,
 ) -> Plan | NoPlan:
-    """Plan a scene's goal as atomic steps with ``"pyperplan"`` (optimal), ``"htn"`` (the HTN
+    """Plan a scene's goal (or a `Problem`'s, e.g. one built from facts observed on a live sim
+    with `Problem.at_state`) as atomic steps with ``"pyperplan"`` (optimal), ``"htn"`` (the HTN
     decomposer; `aas_plan.decompose` gives its tree) or ``"up:<engine>"``.
 
     Returns a `Plan` validated by UP, or a `NoPlan` naming the blocked goal atoms (or the time
@@ -112,13 +113,16 @@ def plan(
     if planner == "htn":  # one HTN path: the plan is the decomposition tree's
         from aas_plan.htn.tree import decompose
 
-        tree = decompose(scene)
+        tree = decompose(source)
         return tree if isinstance(tree, NoPlan) else tree.plan
-    task = scene.task_name
-    try:
-        problem = scene_problem(scene)
-    except ValueError as err:  # a goal with or/not, or a category the catalog lacks
-        return NoPlan(task=task, planner=planner, reason=str(err))
+    if isinstance(source, Problem):
+        problem, task = source, source.task
+    else:
+        task = source.task_name
+        try:
+            problem = scene_problem(source)
+        except ValueError as err:  # a goal with or/not, or a category the catalog lacks
+            return NoPlan(task=task, planner=planner, reason=str(err))
     blocked = blocked_goals(problem)
     if blocked:
         return NoPlan(task=task, planner=planner, reason="goal out of reach", blocked=tuple(blocked))
@@ -136,7 +140,7 @@ def plan(
         return NoPlan(task=task, planner=planner, reason=reason)
     return Plan(
         task=task,
-        language=scene.language,
+        language=problem.language,
         planner=planner,
         steps=steps_of(schema, problem, ground),
         validation=validate(up, ground),

@@ -63,17 +63,23 @@ class Duration(_Frozen):
 
 
 class Operator(_Frozen):
-    """An option's symbolic part: initiation (``pre``), effects, termination β, span, language."""
+    """An option's symbolic part: initiation (``pre``), effects, span, language; its termination
+    β is its effects (`termination`)."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     params: tuple[Param, ...]
     pre: tuple[Lit, ...]
     add: tuple[Lit, ...]
     delete: tuple[Lit, ...] = ()
-    termination: tuple[Lit, ...]
     duration: Duration
     template: str
     doc: str = ""
+
+    @property
+    def termination(self) -> tuple[Lit, ...]:
+        """β: the option has ended when every declared effect holds, the add list true and the
+        delete list false, so a segment that ends at β shows exactly what the operator promises."""
+        return (*self.add, *(lit.model_copy(update={"positive": False}) for lit in self.delete))
 
     @property
     def visible_params(self) -> tuple[Param, ...]:
@@ -104,7 +110,7 @@ class Schema(_Frozen):
         for op in self.operators:
             self._check_types(op.params, f"operator {op.name}")
             names = {p.name for p in op.params}
-            for part in ("pre", "add", "delete", "termination"):
+            for part in ("pre", "add", "delete"):
                 for lit in getattr(op, part):
                     pred = preds.get(lit.predicate)
                     if pred is None:

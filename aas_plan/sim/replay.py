@@ -35,6 +35,8 @@ ON_XY_RADIUS = 0.03
 ON_Z_BELOW = 0.005
 ON_Z_ABOVE = 0.10
 UP_HEIGHT = 1.0
+#: Bodies of the robot (robosuite's names).
+ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
 PREDICATES = ("in", "on", "up", "open", "close", "turnon", "turnoff", "grasped", "handempty")
 _MIN_VECTOR_JOINT_ATOMS = 4
 
@@ -103,6 +105,9 @@ class Replay:
         self._entities: dict[str, int] = {}
         self._ents: list[_Entity] = []
         geom_owner = np.full(model.ngeom, -1, dtype=int)  # -1 until filled; then mapped to n below
+        #: The table or floor (LIBERO does not instantiate it): whatever colliding geom belongs to
+        #: no entity and not to the robot.
+        self.workspaces = frozenset(n for n, c in scene.fixtures.items() if c in catalog.workspaces)
         for name, category in (*scene.objects.items(), *scene.fixtures.items()):
             if category in catalog.workspaces:
                 continue  # LIBERO does not instantiate the table or floor
@@ -119,6 +124,14 @@ class Replay:
             )
             self._entities[name] = index
             geom_owner[list(geoms)] = index
+        robot = np.array(
+            [
+                (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(b)) or "").startswith(ROBOT_PREFIXES)
+                for b in model.geom_bodyid
+            ],
+            dtype=bool,
+        )
+        self._arena = (geom_owner < 0) & ~robot & (model.geom_group == 0)
         geom_owner[geom_owner < 0] = len(self._ents)  # the "not an entity" slot of the contact tables
         self._geom_owner = geom_owner
         self._finger = np.zeros(model.ngeom, dtype=np.int8)
@@ -183,6 +196,14 @@ class Replay:
         mujoco.mj_collision(self.model, self.data)
         self._contacts = None  # read from data.contact when first asked
 
+    def on_workspace(self, name: str) -> bool:
+        """Whether object ``name`` touches the table or floor (the arena's own colliding geoms)."""
+        x = self._entity(name)
+        ncon = self.data.ncon
+        g1, g2 = self.data.contact.geom1[:ncon], self.data.contact.geom2[:ncon]
+        owner = self._geom_owner
+        return bool(np.any(((owner[g1] == x) & self._arena[g2]) | ((owner[g2] == x) & self._arena[g1])))
+
     def _contact_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Entity×entity contact matrix and which entities touch the left and right finger."""
         if self._contacts is None:
@@ -213,8 +234,8 @@ class Replay:
         return position
 
     def knows(self, name: str) -> bool:
-        """Whether ``name`` is an entity or region this replay can evaluate (not the table)."""
-        return name in self._entities or name in self._regions
+        """Whether ``name`` is an entity, a region or the workspace this replay can evaluate."""
+        return name in self._entities or name in self._regions or name in self.workspaces
 
     def _entity(self, name: str) -> int:
         if name not in self._entities:
@@ -235,7 +256,8 @@ class Replay:
 
     def _on_margin(self, x: int, region: _Region, xy_slack: float = 0.0) -> float:
         """How far x's origin lies inside On's window above a region (LIBERO §2.4), > 0 inside;
-        ``xy_slack`` grows the window's x and y half-extents."""
+        ``xy_slack`` grows the window's x and y half-extents and lowers its bottom as much (an
+        object whose origin sits low in it, a butter pack on the floor, rests below the window)."""
         p = self._pos(x)
         c = self.data.site_xpos[region.site]
         rot = self.data.site_xmat[region.site].reshape(3, 3)
@@ -245,7 +267,7 @@ class Replay:
             min(
                 s[0] + xy_slack - abs(d[0]),
                 s[1] + xy_slack - abs(d[1]),
-                d[2] - (s[2] - ON_Z_BELOW),
+                d[2] - (s[2] - ON_Z_BELOW - xy_slack),
                 s[2] + ON_Z_ABOVE - d[2],
             )
         )
@@ -329,9 +351,18 @@ class Replay:
         x, region = self._entity(args[0]), self._regions[args[1]]
         return self._in_margin(x, region) if pred == "in" else self._on_margin(x, region)
 
+    def rests_on(self, name: str, support: str) -> bool | None:
+        """Whether object ``name`` touches entity ``support`` from above (its origin no lower):
+        LIBERO's On on an entity without its 3 cm centring. None when ``support`` is a region."""
+        if support not in self._entities:
+            return None
+        x, y = self._entity(name), self._entities[support]
+        return bool(self._pos(y)[2] <= self._pos(x)[2] and self._contact(y, x))
+
     def rests_in_zone(self, name: str, zone: str, xy_slack: float) -> bool | None:
         """For a workspace zone (a table area, LIBERO's TargetZone): On with the zone's x/y
-        half-extents grown by ``xy_slack``. None when ``zone`` is a fixture's region."""
+        half-extents grown by ``xy_slack`` and its window's bottom lowered as much. None when
+        ``zone`` is a fixture's region."""
         region = self._regions.get(zone)
         if region is None or region.parent is not None:
             return None

@@ -16,13 +16,16 @@ LIBERO's ``:init`` atoms only steer where reset places things; it never checks t
 come to rest up to ~1 cm outside their 2 cm table zone (on libero_goal and libero_10 from LIBERO's
 own init states, 281 of 660 ``(on obj zone)`` init atoms are false by LIBERO's On at frame 0). So as
 a *precondition*, ``at``/``on`` of an object and a table zone allow ``ZONE_SETTLE_SLACK`` beyond
-the zone's box in x and y: "it lies where the task put it". As an effect or goal, On is LIBERO's.
+the zone's box in x and y: "it lies where the task put it"; and ``at`` of an object and an
+object or fixture is "it rests on it" (touching it from above, LIBERO's On without its 3 cm
+centring: a bowl dropped off the plate's centre is still where a pick must take it from). As an
+effect or goal, On is LIBERO's.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 
 from aas_plan.bddl.model import Scene
@@ -50,6 +53,8 @@ OBSERVABLE = (*_DIRECT, "at", "clear", "accessible")
 ZONE_SETTLE_SLACK = 0.02
 #: As preconditions, these are read as "not the opposite" (see the module docstring).
 _NOT_THE_OTHER = {"closed": "open", "turned_off": "turnon"}
+#: Complementary schema predicates of a unit's state.
+_COMPLEMENT = {"opened": "closed", "closed": "opened", "turned_on": "turned_off", "turned_off": "turned_on"}
 
 
 @dataclass(frozen=True)
@@ -139,12 +144,20 @@ class SchemaFacts:
         ``closed``/``turned_off`` (see the module docstring)."""
         pred, args = fact[0], fact[1:]
         rp = self.replay
+        if pred in ("on", "at") and args[1] in rp.workspaces:
+            return rp.on_workspace(args[0])  # LIBERO has no table entity: resting on it anywhere
         if precondition and pred in _NOT_THE_OTHER:
             return not rp.holds(_NOT_THE_OTHER[pred], *args)
         if precondition and pred in ("at", "on"):
             settled = rp.rests_in_zone(args[0], args[1], ZONE_SETTLE_SLACK)
             if settled is not None:
                 return settled
+        if precondition and pred == "at" and args[1] not in rp.scene.regions:
+            resting = rp.rests_on(args[0], args[1])  # on an object or fixture, if off its centre
+            if resting:
+                return True
+        if pred == "in" and args[1] not in rp.scene.regions:
+            return False  # in(x, y) speaks of containers (regions); LIBERO's In would raise
         if pred in _DIRECT:
             return rp.holds(_DIRECT[pred], *args)
         if pred == "at":
@@ -152,11 +165,35 @@ class SchemaFacts:
             inside = place in self.replay.scene.regions and rp.holds("in", obj, place)
             return inside or rp.holds("on", obj, place)
         if pred == "clear":
-            return not any(rp.holds("on", m, args[0]) for m in self.movable if m != args[0])
+            on = ("on", args[0])
+            return not any(self.holds((on[0], m, on[1]), precondition) for m in self.movable if m != args[0])
         if pred == "accessible":
             door = self.doors.get(args[0])
             return True if door is None else rp.holds("open", door)
         raise KeyError(pred)
+
+    def observe(self, candidates: Iterable[Fact]) -> frozenset[Fact]:
+        """Which of ``candidates`` hold, read so that a planner can act on them again: a unit's
+        state that the goal names is LIBERO's (what success is judged on) and its complement is
+        its negation, so a drawer not quite shut reads as open; other unit states and ``at``
+        have the precondition reading; the rest are as LIBERO reads them."""
+        goal = set(self.problem.goal)
+        out = set()
+        for fact in candidates:
+            pred, args = fact[0], fact[1:]
+            if pred in _COMPLEMENT and fact in goal:
+                value = self.holds(fact)
+            elif pred in _COMPLEMENT and (_COMPLEMENT[pred], *args) in goal:
+                value = not self.holds((_COMPLEMENT[pred], *args))
+            else:
+                value = self.holds(fact, precondition=pred in _COMPLEMENT or pred == "at")
+            if value:
+                out.add(fact)
+        # the table itself is where a thing is only when it is nowhere more particular
+        placed = {f[1] for f in out if f[0] == "at" and f[2] not in self.replay.workspaces}
+        return frozenset(
+            f for f in out if not (f[0] in ("at", "on") and f[2] in self.replay.workspaces and f[1] in placed)
+        )
 
 
 def bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) -> dict[str, str]:
@@ -230,7 +267,12 @@ def abstract_trace(
     replay = replay or Replay.from_demo(demo, scene)
     problem = scene_problem(scene)
     facts = SchemaFacts(replay, problem)
-    candidates = sorted(f for f in _observable_facts(problem) if all(replay.knows(a) for a in f[1:]))
+    # the plan's model does not track what rests on the table itself (only recovery reads it)
+    candidates = sorted(
+        f
+        for f in observable_facts(problem)
+        if all(replay.knows(a) and a not in replay.workspaces for a in f[1:])
+    )
     out = []
     for state in demo.states_at(frames):
         replay.set_state(state)
@@ -238,7 +280,7 @@ def abstract_trace(
     return out
 
 
-def _observable_facts(problem: Problem) -> set[Fact]:
+def observable_facts(problem: Problem) -> set[Fact]:
     """Every ground observable fact the planner's model can speak of: things on supports, in
     containers (not "in" a table area, which LIBERO's box test also grants), held, and the
     units' and switches' states; plus whatever the initial state and goal name."""
@@ -246,10 +288,13 @@ def _observable_facts(problem: Problem) -> set[Fact]:
     supports = {f[1] for f in problem.init if f[0] == "support"}
     containers = {f[1] for f in problem.init if f[0] == "container"}
     facts: set[Fact] = {("hand_empty",)}
-    facts |= {("grasped", m) for m in movable} | {("clear", m) for m in movable}
+    facts |= {("grasped", m) for m in movable}
+    facts |= {("clear", n) for n in problem.objects} | {("accessible", n) for n in problem.objects}
     facts |= {("on", m, s) for m in movable for s in supports if s != m}
     facts |= {("in", m, c) for m in movable for c in containers}
-    facts |= {("at", m, place) for m in movable for place in supports | containers if place != m}
+    # where a pick may take a thing from: what it can be put on or in, and any fixture it rests on
+    fixtures = {n for n, t in problem.objects.items() if t == "fixture"}
+    facts |= {("at", m, place) for m in movable for place in supports | containers | fixtures if place != m}
     units = [f[1] for f in problem.init if f[0] == "openable"]
     facts |= {(p, u) for u in units for p in ("opened", "closed")}
     switches = [f[1] for f in problem.init if f[0] == "switchable"]

@@ -1,0 +1,191 @@
+"""Where and how to put a held object down, chosen by sampling and checking on the model.
+
+Candidates are spots for the object's origin (a grid over a region's box, or an object's or
+fixture's origin) times turns of the wrist about the vertical. Each is judged by what its
+footprint, turned so, would come down on (a height map of everything but the robot and the
+object), by LIBERO's own In or On evaluated with the object's origin where it would come to
+rest, and, best first, on the model: the arm, the hand and the held object at the release pose
+and on the way down to it, clear of everything. A caddy's narrow compartment takes a book only
+turned to it; an open drawer under an overhang only at its front; a basket a tall bottle only
+where the hand clears the rim.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from scipy.spatial import Delaunay, QhullError
+
+from aas_plan.options.control import top_down
+from aas_plan.options.geometry import HeightMap, height_map
+from aas_plan.options.world import World
+
+DROP = 0.012  # release a carried object this far above its support
+TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vertical)
+TURN_COST = 0.01  # score per radian of wrist turn (a turn is taken only where it helps)
+GRID = 5  # spots per side of a region's box
+INSIDE = 0.004  # LIBERO's In/On must hold with this much to spare (m) where the object rests
+CHECKED = 10  # candidates checked on the model, best first
+CLEARANCE = 0.003  # the hand and the object keep this far from everything on the way down (m)
+STEP = 0.03  # poses checked on the way down, this far apart (m)
+WRIST_ROOM = 0.15  # a turn must leave the last joint this far inside its range (rad)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A release pose: the object's origin spot (xy), the wrist turn from now, the grip site's
+    position and yaw at release, the surface under the object there, and the score (lower is
+    better)."""
+
+    spot: np.ndarray
+    turn: float
+    grip: np.ndarray
+    yaw: float
+    support: float
+    score: float
+
+
+def _rot_z(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
+    """Points every ``step`` over the convex hull of ``points`` (xy): a mesh's few vertices would
+    let a rim pass between them, and a box turned off the axes covers only part of its xy box."""
+    lo, hi = points.min(0), points.max(0)
+    xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
+    grid = np.stack(np.meshgrid(np.minimum(xs, hi[0]), np.minimum(ys, hi[1]), indexing="ij"), -1).reshape(
+        -1, 2
+    )
+    try:
+        inside = Delaunay(points).find_simplex(grid, tol=step / 2) >= 0
+    except QhullError:  # all on a line (or one point): the points themselves and the way between
+        a, b = points[np.argmin(points @ (hi - lo))], points[np.argmax(points @ (hi - lo))]
+        n = max(2, int(np.linalg.norm(b - a) / step) + 1)
+        return np.concatenate([points, a + (b - a) * np.linspace(0, 1, n)[:, None]])
+    return np.concatenate([points, grid[inside]])
+
+
+def base(pts: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """What an object will stand on: points under its lowest centimetre, around its origin (xy)."""
+    out: np.ndarray = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]
+    return out
+
+
+def support_under(hmap: HeightMap, foot: np.ndarray, spots: np.ndarray) -> np.ndarray:
+    """For each spot of the origin, the highest surface under the footprint ``foot`` there."""
+    return np.array([hmap.at(foot + c).max() for c in spots])
+
+
+def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate xy for the held object's origin on or in ``target``, and the target's xy box:
+    an object's or fixture's origin (LIBERO's On wants the origins within 3 cm), or a grid over a
+    region's box, kept off its edges by half the object."""
+    if not w.is_region(target):
+        c = np.array(w.data.xpos[w.body(target)][:2])
+        return c[None], np.array([c - 0.01, c + 0.01])
+    site = w.site(target)
+    c = np.array(w.data.site_xpos[site])
+    ext = np.abs(w.data.site_xmat[site].reshape(3, 3) @ w.model.site_size[site])
+    obj_ext = np.ptp(w.points(obj)[:, :2], axis=0) / 2
+    room = np.maximum(ext[:2] - np.minimum(obj_ext, ext[:2]) * 0.5 - 0.01, 0.0)
+    axes = (np.linspace(-r, r, GRID) for r in room)
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
+    return grid + c[:2], np.array([c[:2] - ext[:2], c[:2] + ext[:2]])
+
+
+def _turns(w: World) -> np.ndarray:
+    """Wrist turns (about the vertical) the last joint has room for."""
+    arm = w.arm
+    if arm.wrist_qpos < 0:
+        return TURNS
+    q = float(w.data.qpos[arm.wrist_qpos])
+    low, high = arm.wrist_range
+    # turning the yaw up turns the wrist joint down (see `nearest_yaw`)
+    ok = (q - TURNS > low + WRIST_ROOM) & (q - TURNS < high - WRIST_ROOM)
+    turns: np.ndarray = TURNS[ok]
+    return turns
+
+
+def _holds_there(w: World, obj: str, target: str, origin: np.ndarray) -> bool:
+    """Whether LIBERO's In (a container) or On (a support region) holds, with ``INSIDE`` to
+    spare, for the object's origin at ``origin`` (on the replay, whose state the caller set);
+    True for an object or fixture (the spot is its origin)."""
+    if not w.is_region(target):
+        return True
+    rp = w.replay
+    adr = w.model.jnt_qposadr[w.model.body_jntadr[w.body(obj)]]
+    rp.data.qpos[adr : adr + 3] = origin
+    mujoco.mj_kinematics(rp.model, rp.data)
+    pred = "in" if ("container", target) in w.problem.init else "on"
+    margin = rp.margin(pred, obj, target)
+    return margin is not None and margin > INSIDE
+
+
+def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -> list[Placement]:
+    """Every spot × wrist turn where the object would rest inside the target by LIBERO's test,
+    lowest support first (among equals the centre, or, when the object takes more than half the
+    region, an end of it nearest where it comes from: room is left for another)."""
+    arm, d = w.arm, w.data
+    grip, yaw = arm.pos, arm.yaw
+    pts = w.points(obj)
+    origin = np.array(d.xpos[w.body(obj)])
+    foot = base(pts, origin)
+    above_bottom = origin[2] - pts[:, 2].min()  # the origin's height over the object's lowest point
+    hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
+    where, box = spots(w, target, obj)
+    if hmap is None:
+        reach = np.abs(pts[:, :2] - origin[:2]).max(0) + 0.02
+        hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], arm.bodies | w.bodies(obj))
+    offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
+    size = np.ptp(pts[:, :2], axis=0)
+    crowded = bool(np.any(size > (box[1] - box[0]) / 2))
+    out = []
+    w.replay.set_state(w.state())
+    for turn in _turns(w):
+        rot = _rot_z(float(turn))
+        support = support_under(hmap, foot @ rot.T, where)
+        for c, z in zip(where, support, strict=True):
+            rest = np.array([*c, z + above_bottom])
+            if not np.isfinite(z) or not _holds_there(w, obj, target, rest):
+                continue
+            spread = float(np.linalg.norm(c - box.mean(0)))
+            came = float(np.linalg.norm(c - origin[:2]))
+            score = z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
+            grip_xy = c - rot @ offset[:2]
+            release = np.array([*grip_xy, z + DROP - hang])
+            out.append(Placement(c, float(turn), release, yaw + float(turn), float(z), float(score)))
+    out.sort(key=lambda p: p.score)
+    return out
+
+
+def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
+    """On the model: the arm reaches the release pose straight down from ``travel``, and neither
+    the robot nor the held object (carried as it hangs now) touches anything on the way."""
+    probe = w.probe_now()
+    body = w.body(obj)
+    frame = top_down(place.yaw)
+    here = probe.pose(probe.q)
+    probe.hold(body, *probe.relative(body, *here))
+    try:
+        start = probe.solve(np.array([*place.grip[:2], travel]), frame, probe.q, rest=w.home_q)
+        if start is None:
+            return False
+        way = probe.free_path(
+            [(place.grip, frame)], start, ignore=w.bodies(obj), clearance=CLEARANCE, step=STEP
+        )
+        return way is not None
+    finally:
+        probe.release()
+
+
+def choose(w: World, obj: str, target: str, travel: float) -> Placement:
+    """The best candidate whose way down the model admits (the best by the height map where none
+    does); ValueError where the object would rest inside the target nowhere."""
+    found = candidates(w, obj, target)
+    if not found:
+        raise ValueError(f"no spot of {target} holds {obj} by LIBERO's test")
+    return next((p for p in found[:CHECKED] if clear_way(w, obj, p, travel)), found[0])
