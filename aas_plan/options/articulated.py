@@ -5,16 +5,30 @@ from __future__ import annotations
 
 from collections.abc import Generator, Iterator
 
+import mujoco
 import numpy as np
 
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, nearest_yaw, rise_to, rotation_error
-from aas_plan.options.geometry import geom_points
+from aas_plan.options.control import (
+    CLOSE,
+    OPEN,
+    Action,
+    hold,
+    move,
+    nearest_yaw,
+    rise_to,
+    rotation_error,
+    top_down,
+)
+from aas_plan.options.geometry import geom_points, subtree
 from aas_plan.options.grasping import RETREAT, pinch
 from aas_plan.options.world import World
 
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
 SWEEP = 6  # steps of a door's sweep round its hinge
 PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
+LEANS = (0.0, 0.26, -0.26, 0.52, -0.52)  # how far (rad) a pushing hand may lean off the vertical
+PITCHES = (0.0, 0.35, 0.7)  # how far (rad) a hand taking a handle head-on may tip down over it
+PUSH_CLEARANCE = 0.005  # the arm keeps this far from all but the moving part while it pushes (m)
 
 
 def _goal_q(w: World, unit: str, joint: int, test: str) -> float:
@@ -35,20 +49,43 @@ def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
     return handle
 
 
-def _facing(out: np.ndarray, current: np.ndarray) -> np.ndarray:
-    """The grip site's frame pointing along ``-out`` (head-on at a front), the fingers closing
-    across a horizontal handle at 45° from the vertical (so the 20 cm hand spans only ±7 cm up
-    and down, clear of the table and the handles above and below); of the four such frames,
-    the one nearest the current orientation."""
-    approach = -out / np.linalg.norm(out)
+def _facing(out: np.ndarray, pitch: float = 0.0) -> list[np.ndarray]:
+    """Grip-site frames taking a horizontal handle head-on, pointing along ``-out`` tipped
+    ``pitch`` (rad) down, the fingers closing across the bar at 45° from the vertical (so the 20 cm
+    hand spans only ±7 cm up and down, clear of the table and the handles above and below): the
+    four such frames."""
     up = np.array([0.0, 0.0, 1.0])
-    side = np.cross(up, approach)
+    side = np.cross(up, -out)
     side /= np.linalg.norm(side)
+    approach = -out / np.linalg.norm(out) * np.cos(pitch) - up * np.sin(pitch)
+    lifted = np.cross(side, approach)  # square to the bar and the approach, upward
     frames = []
     for roll in (np.pi / 4, -np.pi / 4, 3 * np.pi / 4, -3 * np.pi / 4):
-        closing = np.cos(roll) * up + np.sin(roll) * side
+        closing = np.cos(roll) * lifted + np.sin(roll) * side
         frames.append(np.column_stack([closing, np.cross(approach, closing), approach]))
-    return min(frames, key=lambda f: float(np.linalg.norm(rotation_error(f, current))))
+    return frames
+
+
+def _handle_frame(w: World, joint: int, out: np.ndarray, centre: np.ndarray, travel: float) -> np.ndarray:
+    """How to take a drawer's handle: head-on or tipped down over it (a low drawer by the
+    table), the first frame with which the model lets the open hand come in to the handle and
+    pull it out ``travel`` touching nothing but the drawer; nearest the hand's own frame first."""
+    arm = w.arm
+    part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
+    links = np.flatnonzero(w.probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    tried: list[np.ndarray] = []
+    for pitch in PITCHES:
+        frames = sorted(_facing(out, pitch), key=lambda f: float(np.linalg.norm(rotation_error(f, arm.mat))))
+        for frame in frames:
+            tried.append(frame)
+            probe = w.probe_now()
+            start = probe.solve(centre - frame[:, 2] * 0.10, frame, probe.q, rest=w.home_q)
+            if start is None:
+                continue
+            way = [(centre, frame), (centre + out * travel, frame)]
+            if probe.free_path(way, start, None, ignore=part, links=(links, PUSH_CLEARANCE)) is not None:
+                return frame
+    return tried[0]
 
 
 def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
@@ -66,9 +103,9 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
     centre = (pts.min(0) + pts.max(0)) / 2
     travel = abs(goal - q)
     if opening:
-        facing = _facing(out, arm.mat)  # fingers above and below the handle
+        facing = _handle_frame(w, joint, out, centre, travel)  # fingers above and below the handle
         yield from rise_to(w.arm, centre[2] + 0.05, arm.yaw, OPEN)
-        yield from move(arm, centre + out * 0.10, facing, OPEN, tol=0.012)
+        yield from move(arm, centre - facing[:, 2] * 0.10, facing, OPEN, tol=0.012)
         yield from move(arm, centre, facing, OPEN, tol=0.005, max_step=0.03)
         yield from hold(arm, centre, facing, CLOSE, 8)
         yield from move(arm, centre + out * travel, facing, CLOSE, tol=0.006, max_step=0.04)
@@ -78,15 +115,49 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         down = nearest_yaw(float(np.arctan2(out[1], out[0])), arm.yaw, arm)
         yield from move(arm, w.home, down, OPEN, tol=0.05, max_steps=25)
     else:
-        yaw = nearest_yaw(float(np.arctan2(out[1], out[0])) + np.pi / 2, arm.yaw, arm)
         front = float((pts @ out).max())
         start = centre + out * (front - float(centre @ out) + 0.035)
         start[2] = pts[:, 2].min() + 0.006
-        yield from rise_to(w.arm, start[2] + 0.10, yaw, CLOSE)
-        yield from move(arm, np.array([*start[:2], start[2] + 0.10]), yaw, CLOSE, tol=0.012)
-        yield from move(arm, start, yaw, CLOSE, tol=0.008, max_step=0.04)
-        yield from move(arm, start - out * (travel + 0.035), yaw, CLOSE, tol=0.006, max_step=0.04)
-        yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), yaw, CLOSE, tol=0.015)
+        end = start - out * (travel + 0.035)
+        over = np.array([*start[:2], start[2] + 0.10])
+        # checked short of the end, where the fingers come to the cabinet's face with the front
+        frame = _push_frame(w, joint, out, [over, start, end + out * 0.015])
+        yield from rise_to(w.arm, over[2], frame, CLOSE)
+        yield from move(arm, over, frame, CLOSE, tol=0.012)
+        yield from move(arm, start, frame, CLOSE, tol=0.008, max_step=0.04)
+        yield from move(arm, end, frame, CLOSE, tol=0.006, max_step=0.04)
+        yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), frame, CLOSE, tol=0.015)
+
+
+def _lean(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` about the world axis ``axis`` (a unit vector)."""
+    rot = np.zeros(9)
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, axis, angle)
+    mujoco.mju_quat2Mat(rot, quat)
+    return rot.reshape(3, 3)
+
+
+def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) -> np.ndarray:
+    """How the closed fingers push a front along ``way`` (grip-site points): pointing down,
+    across the push or along it, upright or leaning back off the front (the forearm kept off
+    what stands above it); the first the model admits, touching nothing but the moving part."""
+    arm = w.arm
+    heading = float(np.arctan2(out[1], out[0]))
+    side = np.cross(np.array([0.0, 0.0, 1.0]), out)
+    side /= np.linalg.norm(side)
+    upright = [top_down(nearest_yaw(heading + turn, arm.yaw, arm)) for turn in (np.pi / 2, 0.0)]
+    frames: list[np.ndarray] = [_lean(side, lean) @ f for lean in LEANS for f in upright]
+    part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
+    probe = w.probe_now()
+    for frame in frames:
+        q = probe.solve(way[0], frame, probe.q, rest=w.home_q)
+        if q is None:
+            continue
+        path = [(p, frame) for p in way[1:]]
+        if probe.free_path(path, q, 0.0, ignore=part, clearance=PUSH_CLEARANCE) is not None:
+            return frame
+    return frames[0]
 
 
 def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, float]:

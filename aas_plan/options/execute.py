@@ -24,10 +24,12 @@ from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan, Step
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
-from aas_plan.sim.verify import bind, fact_text, literal_checks
+from aas_plan.sim.verify import bind, fact_text, ground, literal_checks
 
 #: ``step(action)`` advances the env by one control step.
 StepFn = Callable[[np.ndarray], object]
+#: A fact, the truth value it must have, and whether it is read as a precondition.
+Check = tuple[Fact, bool, bool]
 #: How often a rollout may plan again from what it observes (recoveries), by default.
 MAX_RECOVERIES = 2
 #: Once its policy has ended, an option waits this many frames at most for β (things settling).
@@ -107,38 +109,65 @@ class _Runner:
         w = self.w
         return all(w.holds(f) == v for f, v in checks) and (not lets_go or w.arm_clear())
 
-    def run(self, step: Step, limit: int) -> OptionRun:
-        """The step's policy, then holding still until β or ``limit`` frames; the frame on which
-        β first holds is the option's last (its action holds the pose), so the segment's end
-        state shows the effects."""
+    def holding(self, checks: Sequence[Check]) -> bool:
+        """Whether every check holds now (each in its own reading)."""
+        return all(self.w.holds(f, pre) == v for f, v, pre in checks)
+
+    def ground(self, step: Step) -> tuple[Operator, dict[str, str]]:
+        op = self.schema.operator(step.op)
+        return op, bind(op, step.args, self.w.problem, self.static)
+
+    def preconditions(self, step: Step) -> list[Check]:
+        """A step's preconditions the sim can tell, in the precondition reading (as `verify`)."""
+        op, binding = self.ground(step)
+        lits = [x for x in op.pre if x.predicate not in self.static]
+        checks = [(ground(x, binding), x.positive, True) for x in lits]
+        return [c for c in checks if self.w.facts.decides(c[0])]
+
+    def effects(self, step: Step) -> list[tuple[Fact, bool]]:
+        """A step's β: its effects the sim can tell (add true, delete false)."""
+        op, binding = self.ground(step)
+        return [(f, v) for f, v in termination(op, binding) if self.w.facts.decides(f)]
+
+    def run(self, step: Step, limit: int, after: Sequence[Check]) -> OptionRun:
+        """The step's policy, then holding still until β holds on a frame and ``after`` (what the
+        next option needs, or the goal) on the one after it, for at most ``SETTLE_FRAMES`` and
+        within ``limit`` frames. The frame on which β holds is the option's last (its action holds
+        the pose), so the segment's end state shows the effects and the next one's start state
+        its preconditions."""
         w, op = self.w, self.schema.operator(step.op)
-        binding = bind(op, step.args, w.problem, self.static)
-        checks = termination(op, binding)
+        checks = self.effects(step)
         lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
         start = self.frames()
         w.tries[str(step)] += 1
         reason = ""
+        done = False
         try:
             for action in POLICIES[step.op](w, *step.args):
                 if self.frames() - start >= limit - 1:
                     reason = f"timed out after {limit} frames"
                     break
                 self.act(action)
-            done = self.done(checks, lets_go)
-            if done:
-                reason = ""  # cut off at the limit, but it got there
             waited = 0
-            while not done and not reason and self.frames() - start < limit - 1 and waited < SETTLE_FRAMES:
+            while True:
+                beta = self.done(checks, lets_go)
+                self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))  # holding still, on the frame judged
+                if beta and self.holding(after):
+                    done = True
+                    break
                 waited += 1
-                self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))
-                done = self.done(checks, lets_go)
+                if waited > SETTLE_FRAMES or self.frames() - start >= limit or (reason and not beta):
+                    done = beta
+                    break
         except Exception as err:  # a manipulation the options cannot do fails the option, never the run
             done, reason = False, f"{type(err).__name__}: {err}"
-        if not done and not reason:
+        if done:
+            reason = ""  # cut off at the limit, perhaps, but it got there
+        elif not reason:
             failing = [("" if v else "not ") + fact_text(f) for f, v in checks if w.holds(f) != v]
             reason = "termination not reached: " + ("; ".join(failing) or "the arm still touches something")
-        if done or self.frames() == start:
-            self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))  # the β frame (or an empty option's one)
+        if self.frames() == start:
+            self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))  # an option that failed at once: one frame
         return OptionRun(step, start, self.frames() - 1, done, reason)
 
 
@@ -171,7 +200,15 @@ def execute(
         step = remaining.pop(0)
         op = schema.operator(step.op)
         limit = op.duration.max_frames - (0 if remaining else reserve_last)
-        run = runner.run(step, limit)
+        # the next option's preconditions must hold right after this one ends; after the last,
+        # its own effects and the goal (the caller's final frame follows)
+        goal = [(f, True, False) for f in w.problem.goal]
+        after = (
+            runner.preconditions(remaining[0])
+            if remaining
+            else [(f, v, False) for f, v in runner.effects(step)] + goal
+        )
+        run = runner.run(step, limit, after)
         episode.options.append(run)
         here = w.problem.at_state(w.observe(), runner.static)
         if run.terminated and reaches(schema, here.init, remaining, w.problem.goal):

@@ -77,7 +77,14 @@ def _env(bddl: str, images: bool) -> Any:
         from libero.libero.envs.env_wrapper import ControlEnv
     except ImportError as err:
         raise ImportError("generating demos needs the libero extra: pip install 'aas_plan[libero]'") from err
-    kwargs: dict[str, Any] = {"use_camera_obs": False, "has_offscreen_renderer": False, "has_renderer": False}
+    # no hard reset: each rollout rebuilds the sim from its saved XML anyway (`_rollout`), so a
+    # second compile per reset would be wasted
+    kwargs: dict[str, Any] = {
+        "use_camera_obs": False,
+        "has_offscreen_renderer": False,
+        "has_renderer": False,
+        "hard_reset": False,
+    }
     if images:
         kwargs = {
             "use_camera_obs": True,
@@ -86,6 +93,7 @@ def _env(bddl: str, images: bool) -> Any:
             "camera_names": list(CAMERAS),
             "camera_heights": 128,
             "camera_widths": 128,
+            "hard_reset": False,
         }
     return ControlEnv(bddl_file_name=bddl, **kwargs)
 
@@ -173,6 +181,7 @@ def _rollout(
     episode.actions.append(np.zeros(7))
     if images:
         record(np.zeros(7))  # the final frame's images
+    env.sim.forward()  # LIBERO's own check on fresh kinematics, as a replay of the file sees it
     success = bool(env.env._check_success()) and episode.completed
     return Rollout(index, label, success, episode, xml, record.obs)
 

@@ -3,11 +3,13 @@ and top-down pinch grasps chosen from the height map (no per-object tables)."""
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.ndimage import maximum_filter
 
 #: The Panda hand around its grip site (measured on robosuite's collision geoms), in metres.
 HALF_OPEN = 0.04  # each finger's inner face from the centre, fully open
@@ -15,11 +17,12 @@ FINGER_DEPTH = 0.026  # a finger's extent along the closing direction
 FINGER_WIDTH = 0.010  # a finger's half-width across it
 TIP_BELOW_SITE = 0.009  # fingertips reach this far below the grip site
 HAND_ABOVE_SITE = 0.031  # the hand's underside, above the grip site
+PAD_HEIGHTS = (-0.004, 0.006)  # where the finger pads press, above the grip site (m)
 HAND_HALF_LENGTH = 0.10  # the hand along the closing direction
 HAND_HALF_WIDTH = 0.032  # and across it
 CLEARANCE = 0.006  # kept between a finger and anything it must pass
-SAMPLE = 0.004  # spacing of the points a finger's footprint is checked at
 PER_YAW = 3  # grasp candidates kept per yaw
+SQUARE = 0.02  # score per radian a pinch closes off square to an elongated object's sides
 SPREAD = 0.015  # at least this far apart (m)
 _GROUP0 = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
 
@@ -99,26 +102,64 @@ def height_map(
     ys = np.arange(lo[1], hi[1] + step / 2, step)
     heights = np.full((len(xs), len(ys)), -np.inf)
     owned = np.zeros_like(heights, dtype=bool)
-    mine_set, ignore_set = set(int(g) for g in mine), set(int(b) for b in ignore)
-    alpha = model.geom_rgba[:, 3].copy()
-    group = model.geom_group.copy()
-    hidden = np.isin(model.geom_bodyid, list(ignore_set))
-    # mj_ray skips transparent geoms (collision geoms often are) and geoms of disabled groups
-    model.geom_rgba[:, 3] = 1.0
-    model.geom_group[hidden] = 5
-    try:
-        down = np.array([0.0, 0.0, -1.0])
-        hit = np.zeros(1, dtype=np.int32)
+    mine_set = set(int(g) for g in mine)
+    down = np.array([0.0, 0.0, -1.0])
+    hit = np.zeros(1, dtype=np.int32)
+    with rays(model, ignore):
         for i, x in enumerate(xs):
             for j, y in enumerate(ys):
                 dist = mujoco.mj_ray(model, data, np.array([x, y, top]), down, _GROUP0, 1, -1, hit)
                 if dist >= 0:
                     heights[i, j] = top - dist
                     owned[i, j] = int(hit[0]) in mine_set
+    return HeightMap(xs, ys, heights, owned)
+
+
+@contextmanager
+def rays(model: mujoco.MjModel, ignore: Collection[int]) -> Iterator[None]:
+    """For a while, let `mujoco.mj_ray` (group 0 only) see every colliding geom — it skips
+    transparent ones, and collision geoms often are — but those on bodies in ``ignore``."""
+    alpha = model.geom_rgba[:, 3].copy()
+    group = model.geom_group.copy()
+    model.geom_rgba[:, 3] = 1.0
+    model.geom_group[np.isin(model.geom_bodyid, [int(b) for b in ignore])] = 5
+    try:
+        yield
     finally:
         model.geom_rgba[:, 3] = alpha
         model.geom_group[:] = group
-    return HeightMap(xs, ys, heights, owned)
+
+
+def bite(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geoms: Collection[int],
+    pos: np.ndarray,
+    frame: np.ndarray,
+    half_open: float,
+    ignore: Collection[int],
+) -> float:
+    """How much of ``geoms`` the fingers would close on at a grasp (grip site ``pos``, ``frame``
+    with its x axis the closing direction): rays cast from each open finger's face toward the
+    other, at heights across the pads, must each meet the object first; the least the two rays
+    leave between them (m; 0 where any ray meets air or something else). A height map sees only
+    tops: under a bowl's wide lip there is nothing to pinch."""
+    closing, approach = frame[:, 0], frame[:, 2]
+    owned = set(int(g) for g in geoms)
+    hit = np.zeros(1, dtype=np.int32)
+    least = np.inf
+    with rays(model, ignore):
+        for up in PAD_HEIGHTS:
+            level = pos - approach * up
+            reached = []
+            for side in (1.0, -1.0):
+                start = level + side * closing * half_open
+                dist = mujoco.mj_ray(model, data, start, -side * closing, _GROUP0, 1, -1, hit)
+                if dist < 0 or dist > 2 * half_open or int(hit[0]) not in owned:
+                    return 0.0
+                reached.append(dist)
+            least = min(least, 2 * half_open - sum(reached))
+    return float(max(least, 0.0))
 
 
 @dataclass(frozen=True)
@@ -146,10 +187,46 @@ def plan_grasp(
     clearance: float = CLEARANCE,
 ) -> Grasp:
     """The best top-down pinch of the chosen geoms on ``hmap`` (the first of `grasp_candidates`)."""
-    found = grasp_candidates(hmap, center, floor, prefer_yaw, max_depth, half_open, yaws, clearance)
+    found = grasp_candidates(hmap, center, floor, prefer_yaw, max_depth, (half_open,), yaws, clearance)
     if not found:
         raise ValueError("no top-down pinch fits the object")
     return found[0]
+
+
+def _rect_max(
+    hmap: HeightMap, yaw: float, half_u: float, half_v: float
+) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+    """The highest surface over a rectangle turned to ``yaw`` (half-extents ``half_u`` along the
+    yaw and ``half_v`` across it), for every centre at once: the map resampled on a grid turned so,
+    then a separable max filter. Returns the filtered grid and a lookup from world xy (n, 2)."""
+    step = float(hmap.x[1] - hmap.x[0])
+    d = np.array([np.cos(yaw), np.sin(yaw)])
+    n = np.array([-d[1], d[0]])
+    centre = np.array([hmap.x.mean(), hmap.y.mean()])
+    radius = 0.5 * float(np.hypot(np.ptp(hmap.x), np.ptp(hmap.y))) + max(half_u, half_v)
+    ticks = np.arange(-radius, radius + step / 2, step)
+    grid = centre + ticks[:, None, None] * d + ticks[None, :, None] * n
+    heights = hmap.at(grid.reshape(-1, 2)).reshape(len(ticks), len(ticks))
+    size = (2 * round(half_u / step) + 1, 2 * round(half_v / step) + 1)
+    filtered = maximum_filter(heights, size=size, mode="constant", cval=-np.inf)
+
+    def lookup(xy: np.ndarray) -> np.ndarray:
+        rel = xy - centre
+        i = np.clip(np.rint((rel @ d + radius) / step).astype(int), 0, len(ticks) - 1)
+        j = np.clip(np.rint((rel @ n + radius) / step).astype(int), 0, len(ticks) - 1)
+        out: np.ndarray = filtered[i, j]
+        return out
+
+    return filtered, lookup
+
+
+def _principal_axis(points: np.ndarray) -> tuple[float, float]:
+    """The direction (rad) of the longest extent of ``points`` (xy) and how elongated they are
+    (0 round, toward 1 long and thin)."""
+    cov = np.cov((points - points.mean(0)).T) if len(points) > 2 else np.eye(2)
+    values, vectors = np.linalg.eigh(cov)
+    major = vectors[:, 1]
+    return float(np.arctan2(major[1], major[0])), float(1.0 - values[0] / max(values[1], 1e-12))
 
 
 def grasp_candidates(
@@ -158,69 +235,68 @@ def grasp_candidates(
     floor: float,
     prefer_yaw: float = 0.0,
     max_depth: float = 0.03,
-    half_open: float = HALF_OPEN,
+    openings: Sequence[float] = (HALF_OPEN,),
     yaws: Sequence[float] | None = None,
     clearance: float = CLEARANCE,
     per_yaw: int = PER_YAW,
 ) -> list[Grasp]:
-    """Top-down pinches of the chosen geoms on ``hmap``, best first: fingers descend beside the
-    object (clear of everything, above ``floor``), close across something of the object at that
-    height. Scored by depth, closeness to ``center`` (the object's centre of mass) and to
-    ``prefer_yaw``; the best ``per_yaw`` spots (at least ``SPREAD`` apart) of each yaw."""
+    """Top-down pinches of the chosen geoms on ``hmap``, best first, for each finger opening in
+    ``openings``: fingers descend beside the object (clear of everything, above ``floor``), close
+    across something of the object at that height. Scored by depth, closeness to ``center`` (the
+    object's centre of mass), closing square to its sides (when it is longer one way) and
+    closeness to ``prefer_yaw``; the best ``per_yaw`` spots (at least
+    ``SPREAD`` apart) of each yaw and opening. What lies under the hand and the fingers is read
+    as the highest surface over each one's rectangle (`_rect_max`), so nothing thin slips between."""
     cells = np.stack(np.meshgrid(hmap.x, hmap.y, indexing="ij"), -1).reshape(-1, 2)
     own = hmap.mine.reshape(-1)
     if not own.any():
         raise ValueError("nothing of the object is visible from above")
     candidates = cells[own]
-    s = np.arange(-half_open + 0.008, half_open - 0.007, 0.003)  # between the fingers
-    # under a finger, with a margin on both sides, sampled no coarser than the height map so
-    # that nothing thin slips between the samples
-    f = np.arange(half_open - clearance, half_open + FINGER_DEPTH + clearance + 1e-9, SAMPLE)
-    w = np.arange(-FINGER_WIDTH - clearance, FINGER_WIDTH + clearance + 1e-9, SAMPLE)
-    hand = np.array(  # dense enough that a thin wall (a drawer side) is not missed
-        [
-            [a, b]
-            for a in np.arange(-HAND_HALF_LENGTH, HAND_HALF_LENGTH + 1e-9, SAMPLE)
-            for b in np.arange(-HAND_HALF_WIDTH, HAND_HALF_WIDTH + 1e-9, SAMPLE)
-        ]
-    )
+    off = np.linalg.norm(candidates - center[:2], axis=1)
+    axis, skew = _principal_axis(candidates)
     found: list[Grasp] = []
     for yaw in yaws if yaws is not None else np.arange(12) * np.pi / 12:
         d = np.array([np.cos(yaw), np.sin(yaw)])
-        n = np.array([-d[1], d[0]])
-        between = candidates[:, None, :] + s[None, :, None] * d  # (c, s, 2)
-        h_between = hmap.at(between.reshape(-1, 2)).reshape(len(candidates), len(s))
-        m_between = hmap.mine_at(between.reshape(-1, 2)).reshape(len(candidates), len(s))
-        pads = (f[:, None, None] * d + w[None, :, None] * n).reshape(-1, 2)
-        pad_pts = np.concatenate([pads, -pads])
-        h_pad = hmap.at((candidates[:, None, :] + pad_pts[None]).reshape(-1, 2)).reshape(len(candidates), -1)
-        pad_top = np.maximum(h_pad.max(1), floor)
-        h_hand = hmap.at((candidates[:, None, :] + hand[None] @ np.stack([d, n])).reshape(-1, 2))
-        hand_top = h_hand.reshape(len(candidates), -1).max(1)
-        obj_top = np.where(m_between, h_between, -np.inf).max(1)
-        # grip site height: max_depth below the object's top, but fingertips stay above the pads' ground
-        # and the hand stays above whatever lies under it
-        z = np.maximum.reduce(
-            [obj_top - max_depth, pad_top + TIP_BELOW_SITE + 0.003, hand_top - HAND_ABOVE_SITE + 0.003]
-        )
-        depth = obj_top - z
-        grasped = (m_between & (h_between > z[:, None] + 0.003)).sum(1)
-        ok = (depth > 0.005) & (grasped > 0)
-        if not ok.any():
-            continue
-        inside = m_between & (h_between > z[:, None])
-        width = np.where(inside, s[None], -np.inf).max(1) - np.where(inside, s[None], np.inf).min(1)
-        off = np.linalg.norm(candidates - center[:2], axis=1)
+        _, hand_max = _rect_max(hmap, float(yaw), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
+        _, pad_max = _rect_max(hmap, float(yaw), FINGER_DEPTH / 2 + clearance, FINGER_WIDTH + clearance)
+        hand_top = hand_max(candidates)
         turn = abs((yaw - prefer_yaw + np.pi / 2) % np.pi - np.pi / 2)
-        score = np.where(ok, 10 * np.minimum(depth, 0.025) - 1.0 * off - 0.01 * turn, -np.inf)
-        taken: list[np.ndarray] = []
-        for i in np.argsort(-score):
-            if not np.isfinite(score[i]) or len(taken) == per_yaw:
-                break
-            if any(np.linalg.norm(candidates[i] - t) < SPREAD for t in taken):
+        for half_open in openings:
+            s = np.arange(-half_open + 0.008, half_open - 0.007, 0.003)  # between the fingers
+            between = (candidates[:, None, :] + s[None, :, None] * d).reshape(-1, 2)
+            h_between = hmap.at(between).reshape(len(candidates), len(s))
+            m_between = hmap.mine_at(between).reshape(len(candidates), len(s))
+            reach = (half_open + FINGER_DEPTH / 2) * d
+            pad_top = np.maximum.reduce(
+                [pad_max(candidates + reach), pad_max(candidates - reach), floor + 0 * off]
+            )
+            obj_top = np.where(m_between, h_between, -np.inf).max(1)
+            # grip site height: max_depth below the object's top, but fingertips stay above the
+            # pads' ground and the hand stays above whatever lies under it
+            z = np.maximum.reduce(
+                [obj_top - max_depth, pad_top + TIP_BELOW_SITE + 0.003, hand_top - HAND_ABOVE_SITE + 0.003]
+            )
+            depth = obj_top - z
+            grasped = (m_between & (h_between > z[:, None] + 0.003)).sum(1)
+            ok = (depth > 0.005) & (grasped > 0)
+            if not ok.any():
                 continue
-            taken.append(candidates[i])
-            pos = np.array([*candidates[i], z[i]])
-            found.append(Grasp(pos, float(yaw), float(depth[i]), float(width[i]), half_open, float(score[i])))
+            inside = m_between & (h_between > z[:, None])
+            width = np.where(inside, s[None], -np.inf).max(1) - np.where(inside, s[None], np.inf).min(1)
+            # deep, near the centre of mass, square to the object's sides, little wrist turn
+            square = SQUARE * skew * abs((yaw - axis + np.pi / 4) % (np.pi / 2) - np.pi / 4)
+            # (and open wide on the way down: a narrower opening is for where a wide one misses)
+            quality = 10 * np.minimum(depth, 0.025) - off - square - 0.01 * turn + half_open
+            score = np.where(ok, quality, -np.inf)
+            taken: list[np.ndarray] = []
+            for i in np.argsort(-score):
+                if not np.isfinite(score[i]) or len(taken) == per_yaw:
+                    break
+                if any(np.linalg.norm(candidates[i] - t) < SPREAD for t in taken):
+                    continue
+                taken.append(candidates[i])
+                pos = np.array([*candidates[i], z[i]])
+                grasp = Grasp(pos, float(yaw), float(depth[i]), float(width[i]), half_open, float(score[i]))
+                found.append(grasp)
     found.sort(key=lambda g: -g.score)
     return found

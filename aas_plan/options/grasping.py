@@ -23,6 +23,7 @@ from aas_plan.options.geometry import (
     CLEARANCE,
     HAND_ABOVE_SITE,
     Grasp,
+    bite,
     geom_points,
     grasp_candidates,
     height_map,
@@ -36,8 +37,9 @@ RETREAT = 0.07  # rise this much after letting go
 DESCENT = 0.015  # requested step (m) on the way down to a grasp: slow enough to stay on line
 OPENINGS = (0.04, 0.03, 0.022)  # finger openings (m, each from the centre) a pinch may descend with
 CHECKED = 12  # grasp candidates checked on the model, best first, before the best is taken anyway
-TILT_CHECKED = 4  # and of those, leaning at each tilt
-ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything at a grasp (m)
+TILT_CHECKED = 8  # and of those, leaning at each tilt
+MIN_BITE = 0.001  # the fingers must close on at least this much of the object at their pads (m)
+ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything on the way to a grasp (m)
 
 
 def _tilt(axis: int, angle: float) -> np.ndarray:
@@ -71,27 +73,39 @@ def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
     start = probe.solve(approach_start(grasp, frame, top), frame, probe.q, rest=w.home_q)
     if start is None:
         return False
-    end = probe.free_path([(grasp.pos, frame)], start, opening, step=0.02)
-    if end is None:
-        return False
     links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
-    return not probe.touches(end, opening, clearance=ARM_CLEARANCE, geoms=links)
+    if probe.touches(start, opening, clearance=ARM_CLEARANCE, geoms=links):
+        return False
+    return (
+        probe.free_path([(grasp.pos, frame)], start, opening, step=0.02, links=(links, ARM_CLEARANCE))
+        is not None
+    )
 
 
-def _choose(w: World, found: list[Grasp], yaws: list[float], top: float) -> tuple[Grasp, np.ndarray]:
-    """The best grasp the model admits straight down; else, leaning, the best that it admits so;
-    else the best by the height map, as it is."""
+def _choose(
+    w: World, geoms: np.ndarray, found: list[Grasp], yaws: list[float], top: float
+) -> tuple[Grasp, np.ndarray]:
+    """The best grasp whose fingers close on the object (`bite`) and that the model admits
+    straight down; else, leaning, the best that it admits so; else the best by the height map."""
     upright = [top_down(y) for y in yaws]
-    count = min(CHECKED, len(found))
-    for i in range(count):
+
+    def bites(i: int, frame: np.ndarray) -> bool:
+        g = found[i]
+        return bite(w.model, w.data, geoms, g.pos, frame, g.half_open, w.arm.bodies) >= MIN_BITE
+
+    biting = [i for i in range(len(found)) if bites(i, upright[i])][:CHECKED]
+    if not biting:  # nothing bites by the rays (a thin part between them): the height map's best
+        biting = list(range(min(CHECKED, len(found))))
+    for i in biting:
         if reachable(w, found[i], upright[i], top):
             return found[i], upright[i]
     for tilt in TILTS:
-        for i in range(min(TILT_CHECKED, count)):
+        for i in biting[:TILT_CHECKED]:
             frame = upright[i] @ tilt
-            if reachable(w, found[i], frame, top):
+            if bites(i, frame) and reachable(w, found[i], frame, top):
                 return found[i], frame
-    return found[0], upright[0]
+    log.debug("no grasp of %d checked is clear by the model: taking the best as it is", len(biting))
+    return found[biting[0]], upright[biting[0]]
 
 
 def pinch(
@@ -113,15 +127,8 @@ def pinch(
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
     hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
-    found = sorted(
-        (
-            g
-            for half in openings
-            for g in grasp_candidates(
-                hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, half_open=half, clearance=clearance
-            )
-        ),
-        key=lambda g: -g.score,
+    found = grasp_candidates(
+        hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, openings=openings, clearance=clearance
     )
     if body is not None:
         found = [g for g in found if not w.tried(body, g)] or found
@@ -129,7 +136,7 @@ def pinch(
         raise ValueError("no top-down pinch fits the object")
     top = max(hi[2], max(g.pos[2] for g in found[:CHECKED])) + APPROACH
     turned = [nearest_yaw(g.yaw + (np.pi if flip else 0.0), arm.yaw, arm, then) for g in found]
-    grasp, frame = _choose(w, found, turned, top)
+    grasp, frame = _choose(w, geoms, found, turned, top)
     if body is not None:
         w.remember(body, grasp)
     log.debug(

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
+from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from aas_plan.options.control import top_down
 from aas_plan.options.geometry import HeightMap, height_map
 from aas_plan.options.world import World
+from aas_plan.sim.replay import ON_Z_ABOVE
 
 DROP = 0.012  # release a carried object this far above its support
 TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vertical)
@@ -61,12 +62,13 @@ def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
         -1, 2
     )
     try:
-        inside = Delaunay(points).find_simplex(grid, tol=step / 2) >= 0
+        hull = points[ConvexHull(points).vertices]
+        inside = Delaunay(hull).find_simplex(grid, tol=step / 2) >= 0
     except QhullError:  # all on a line (or one point): the points themselves and the way between
         a, b = points[np.argmin(points @ (hi - lo))], points[np.argmax(points @ (hi - lo))]
         n = max(2, int(np.linalg.norm(b - a) / step) + 1)
         return np.concatenate([points, a + (b - a) * np.linspace(0, 1, n)[:, None]])
-    return np.concatenate([points, grid[inside]])
+    return np.concatenate([hull, grid[inside]])
 
 
 def base(pts: np.ndarray, origin: np.ndarray) -> np.ndarray:
@@ -77,7 +79,9 @@ def base(pts: np.ndarray, origin: np.ndarray) -> np.ndarray:
 
 def support_under(hmap: HeightMap, foot: np.ndarray, spots: np.ndarray) -> np.ndarray:
     """For each spot of the origin, the highest surface under the footprint ``foot`` there."""
-    return np.array([hmap.at(foot + c).max() for c in spots])
+    under = hmap.at((spots[:, None, :] + foot[None]).reshape(-1, 2)).reshape(len(spots), len(foot))
+    out: np.ndarray = under.max(1)
+    return out
 
 
 def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
@@ -118,10 +122,18 @@ def _holds_there(w: World, obj: str, target: str, origin: np.ndarray) -> bool:
         return True
     rp = w.replay
     adr = w.model.jnt_qposadr[w.model.body_jntadr[w.body(obj)]]
+    inside = ("container", target) in w.problem.init
     rp.data.qpos[adr : adr + 3] = origin
+    if not inside:
+        # On: the object rests on the surface by construction, and LIBERO's window over it leaves
+        # a few millimetres below (a bowl's origin sits at its very bottom): judge x and y only
+        site = w.site(target)
+        centre, rot = w.data.site_xpos[site], w.data.site_xmat[site].reshape(3, 3)
+        local = rot @ (origin - centre)  # LIBERO's own (site_xmat times the offset)
+        local[2] = w.model.site_size[site][2] + ON_Z_ABOVE / 2
+        rp.data.qpos[adr : adr + 3] = centre + rot.T @ local
     mujoco.mj_kinematics(rp.model, rp.data)
-    pred = "in" if ("container", target) in w.problem.init else "on"
-    margin = rp.margin(pred, obj, target)
+    margin = rp.margin("in" if inside else "on", obj, target)
     return margin is not None and margin > INSIDE
 
 

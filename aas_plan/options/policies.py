@@ -20,12 +20,15 @@ from aas_plan.options.world import World
 Policy = Callable[..., Iterator[Action]]
 
 LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window over a table zone
+MAX_LIFT = 0.30  # and on, to this much, while it still counts as where it was
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 
 
-def pick(w: World, obj: str, *_: str) -> Iterator[Action]:
+def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
     """Approach above the object, descend, close, lift; if the hand was stopped on the way down,
-    rise and try once more with a wider berth and the wrist turned the other way round."""
+    rise and try once more with a wider berth and the wrist turned the other way round. A thing
+    that still counts as on or in ``place`` after the lift (a pan hanging from its handle) is
+    lifted on, to ``MAX_LIFT``."""
     arm = w.arm
     center = np.array(w.data.xipos[w.body(obj)])
     for attempt in range(2):
@@ -38,6 +41,12 @@ def pick(w: World, obj: str, *_: str) -> Iterator[Action]:
             break
         yield from move(arm, arm.pos + np.array([0.0, 0.0, APPROACH]), arm.yaw, OPEN, tol=0.02)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, LIFT]), arm.yaw, CLOSE, tol=0.02)
+    if not place:
+        return
+    lifted = LIFT
+    while lifted < MAX_LIFT and (w.holds(("on", obj, place)) or w.holds(("in", obj, place))):
+        lifted += 0.05
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.05]), arm.yaw, CLOSE, tol=0.02)
 
 
 def _place(w: World, obj: str, target: str) -> Iterator[Action]:

@@ -206,10 +206,12 @@ class Probe:
         ignore: Collection[int] = (),
         clearance: float = 0.0,
         step: float = 0.02,
+        links: tuple[np.ndarray, float] | None = None,
     ) -> np.ndarray | None:
         """Joint values at the last of ``waypoints`` (grip-site position and frame, each reached
         from the one before in straight steps of at most ``step``), or None where a pose on the
-        way is out of reach or touches something."""
+        way is out of reach or touches something (``links``: some geoms, the arm's, that keep a
+        wider berth, since OSC's posture strays a little from the probe's)."""
         q = seed
         here, _ = self.pose(seed)
         for pos, rot in waypoints:
@@ -217,6 +219,8 @@ class Probe:
             for k in range(1, n + 1):
                 found = self.solve(here + (pos - here) * k / n, rot, q)
                 if found is None or self.touches(found, opening, ignore, clearance):
+                    return None
+                if links is not None and self.touches(found, opening, ignore, links[1], geoms=links[0]):
                     return None
                 q = found
             here = pos

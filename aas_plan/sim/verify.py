@@ -10,7 +10,9 @@ is "the door in front of l is open" (true without a door). Static facts (``suppo
 LIBERO leaves a drawer or knob that its ``:init`` does not mention at q = 0, which is neither
 Open nor Close (Close needs q > 0) and neither TurnOn nor TurnOff. So as a *precondition*,
 ``closed(u)`` is read as "not Open" and ``turned_off(u)`` as "not TurnOn" (what the planner's
-closed world means); as an *effect* they are LIBERO's Close and TurnOff, which goals use.
+closed world means) — unless the goal names the unit's state: then that state is LIBERO's and
+its complement its negation (a drawer the goal wants shut is "opened" until it is shut, so
+closing it again is possible); as an *effect* they are LIBERO's Close and TurnOff, which goals use.
 
 LIBERO's ``:init`` atoms only steer where reset places things; it never checks them, and objects
 come to rest up to ~1 cm outside their 2 cm table zone (on libero_goal and libero_10 from LIBERO's
@@ -137,7 +139,13 @@ class SchemaFacts:
         self.replay = replay
         self.problem = problem
         self.doors = {f[2]: f[1] for f in problem.init if f[0] == "door_of"}
+        self.goal = frozenset(problem.goal)
         self.movable = [n for n, t in problem.objects.items() if t == "movable"]
+
+    def decides(self, fact: Fact) -> bool:
+        """Whether the sim says anything about ``fact``: not of the table itself being clear (it
+        always has room; the planner's ``clear`` of it is bookkeeping only)."""
+        return not (fact[0] == "clear" and fact[1] in self.replay.workspaces)
 
     def holds(self, fact: Fact, precondition: bool = False) -> bool:
         """Whether ``fact`` holds; ``precondition`` picks the closed-world reading of
@@ -146,8 +154,12 @@ class SchemaFacts:
         rp = self.replay
         if pred in ("on", "at") and args[1] in rp.workspaces:
             return rp.on_workspace(args[0])  # LIBERO has no table entity: resting on it anywhere
-        if precondition and pred in _NOT_THE_OTHER:
-            return not rp.holds(_NOT_THE_OTHER[pred], *args)
+        if precondition and pred in _COMPLEMENT:
+            other = (_COMPLEMENT[pred], *args)
+            if other in self.goal:  # the goal's state strictly, this one as its negation
+                return not self.holds(other)
+            if fact not in self.goal and pred in _NOT_THE_OTHER:
+                return not rp.holds(_NOT_THE_OTHER[pred], *args)
         if precondition and pred in ("at", "on"):
             settled = rp.rests_in_zone(args[0], args[1], ZONE_SETTLE_SLACK)
             if settled is not None:
@@ -173,22 +185,14 @@ class SchemaFacts:
         raise KeyError(pred)
 
     def observe(self, candidates: Iterable[Fact]) -> frozenset[Fact]:
-        """Which of ``candidates`` hold, read so that a planner can act on them again: a unit's
-        state that the goal names is LIBERO's (what success is judged on) and its complement is
-        its negation, so a drawer not quite shut reads as open; other unit states and ``at``
-        have the precondition reading; the rest are as LIBERO reads them."""
-        goal = set(self.problem.goal)
-        out = set()
-        for fact in candidates:
-            pred, args = fact[0], fact[1:]
-            if pred in _COMPLEMENT and fact in goal:
-                value = self.holds(fact)
-            elif pred in _COMPLEMENT and (_COMPLEMENT[pred], *args) in goal:
-                value = not self.holds((_COMPLEMENT[pred], *args))
-            else:
-                value = self.holds(fact, precondition=pred in _COMPLEMENT or pred == "at")
-            if value:
-                out.add(fact)
+        """Which of ``candidates`` hold, read so that a planner can act on them again: units'
+        states and ``at`` in the precondition reading (a drawer the goal wants shut reads as open
+        until it is shut by LIBERO's test), the rest as LIBERO reads them."""
+        out = {
+            f
+            for f in candidates
+            if self.decides(f) and self.holds(f, precondition=f[0] in _COMPLEMENT or f[0] == "at")
+        }
         # the table itself is where a thing is only when it is nowhere more particular
         placed = {f[1] for f in out if f[0] == "at" and f[2] not in self.replay.workspaces}
         return frozenset(
@@ -238,8 +242,9 @@ def verify(
     for i, seg in enumerate(segmentation.segments):
         op = schema.operator(seg.op)
         binding = bind(op, seg.args, problem, static)
-        pre_lits = [x for x in op.pre if x.predicate not in static]
+        pre_lits = [x for x in op.pre if x.predicate not in static and facts.decides(ground(x, binding))]
         post = [(x, True) for x in op.add] + [(x, False) for x in op.delete if x.predicate not in static]
+        post = [(x, value) for x, value in post if facts.decides(ground(x, binding))]
         replay.set_state(demo.states_at([seg.start])[0])
         pre = tuple(
             AtomCheck(
