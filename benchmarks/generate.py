@@ -9,8 +9,9 @@ Rollout i of a task starts from LIBERO's init state ``first + i`` (or a reset se
 ``--init sampled``). ``--tasks FILE`` runs the BDDL files listed there (one path per line,
 relative to the file or to LIBERO's bddl folder) instead of whole suites: new tasks on LIBERO's
 scenes. Prints JSON: per task and per suite successes / attempts, recoveries, verified segments,
-the failure reasons, and frames per second of generation against the raw env (zero actions,
-the same task, the same worker, the same run).
+the failure reasons, and frames per second of generation (all frames of all rollouts, over the
+whole `generate` call: env set-up, resets, planning, policies and steps) against the raw env
+rate (the same task's stored actions replayed in the same worker, steps alone).
 """
 
 from __future__ import annotations
@@ -53,17 +54,31 @@ def _verified(path: Path, bddl: str) -> dict[str, int]:
     return out
 
 
-def _raw_rate(bddl: str, steps: int) -> float:
+def _raw_rate(bddl: str, path: Path | None, steps: int) -> float:
+    """The env's own step rate on what was generated: the first stored demo's actions replayed
+    from its first state in its own model (as LIBERO's replay does), timed over the steps alone;
+    with nothing stored, ``steps`` zero actions after a reset."""
     from libero.libero.envs.env_wrapper import ControlEnv
+
+    from aas_plan.sim import DemoFile
 
     env = ControlEnv(
         bddl_file_name=bddl, use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
     )
     env.reset()
+    actions = np.zeros((steps, 7))
+    if path is not None and path.exists():
+        with DemoFile(path) as demos:
+            demo = next(iter(demos), None)
+            if demo is not None:
+                env.env.reset_from_xml_string(demo.model_xml)
+                env.sim.set_state_from_flattened(demo.states_at([0])[0])
+                env.sim.forward()
+                actions = np.asarray(demo.dataset("actions"))
     start = time.perf_counter()
-    for _ in range(steps):
-        env.step(np.zeros(7))
-    rate = steps / (time.perf_counter() - start)
+    for action in actions:
+        env.step(action)
+    rate = len(actions) / (time.perf_counter() - start)
     env.close()
     return rate
 
@@ -96,7 +111,7 @@ def _task(job: tuple[str, int, int, str, str, int]) -> dict[str, Any]:
     if report.path is not None and report.successes:
         row["verification"] = _verified(report.path, bddl)
     if rate_steps:
-        row["raw_fps"] = round(_raw_rate(bddl, rate_steps), 1)
+        row["raw_fps"] = round(_raw_rate(bddl, report.path, rate_steps), 1)
     return row
 
 
@@ -163,7 +178,12 @@ def main() -> None:
     parser.add_argument("--first", type=int, default=0, help="the first init state (or reset seed)")
     parser.add_argument("--init", choices=["libero", "sampled"], default="libero")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--rate-steps", type=int, default=100, help="env steps timing the raw rate per task")
+    parser.add_argument(
+        "--rate-steps",
+        type=int,
+        default=100,
+        help="zero-action steps for the raw rate where no demo is stored",
+    )
     parser.add_argument("--out", default=None, help="keep the HDF5 files here (default: a temporary folder)")
     args = parser.parse_args()
     files = _files(args)

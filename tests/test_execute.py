@@ -70,25 +70,55 @@ def test_plan_from_an_observed_state() -> None:
 
 @pytest.mark.libero
 @pytest.mark.slow
-def test_a_failed_grasp_is_recovered_and_kept_as_what_happened(
+def test_a_dropped_object_is_picked_again_and_kept_as_what_happened(
     libero_task: Callable[[str, str], Path], tmp_path: Path
 ) -> None:
-    """From LIBERO's init state 0 the first pinch of the shallow white bowl slips: the rollout
-    plans again from what it sees and picks it with another grasp. The ground truth keeps both
-    picks; the one that reached β verifies, the failed attempt does not (rightly)."""
-    from aas_plan.options.generate import generate
+    """The bowl is knocked out of the hand on its way to the plate (put back where it lay, in the
+    live sim): the place does not reach β, the rollout plans again from what it observes (pick,
+    place) and goes on. The ground truth keeps all four options; the three that reached β verify,
+    the failed place does not (rightly), and the goal holds at the end."""
+    import mujoco
+    import numpy as np
 
-    task = libero_task("libero_90", "KITCHEN_SCENE9_put_the_white_bowl_on_top_of_the_cabinet")
-    report = generate(task, 1, tmp_path / "demo.hdf5")
+    from aas_plan.options.generate import generate
+    from aas_plan.options.world import World
+
+    task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
+    bowl = "akita_black_bowl_1"
+    start: list[np.ndarray] = []
+    knocked: list[int] = []
+
+    def knock(w: World, frame: int) -> None:
+        """Once the bowl is carried 10 cm from where it lay, put it back there."""
+        body = w.body(bowl)
+        here = np.array(w.data.xpos[body])
+        if not start:
+            start.append(here)
+        carried = w.holds(("grasped", bowl)) and np.linalg.norm(here[:2] - start[0][:2]) > 0.10
+        if knocked or not carried:
+            return
+        knocked.append(frame)
+        joint = w.model.body_jntadr[body]
+        adr, dof = w.model.jnt_qposadr[joint], w.model.jnt_dofadr[joint]
+        w.data.qpos[adr : adr + 3] = start[0]
+        w.data.qvel[dof : dof + 6] = 0.0
+        mujoco.mj_forward(w.model, w.data)
+
+    report = generate(task, 1, tmp_path / "demo.hdf5", disturb=knock)
+    assert knocked, "the bowl was never carried"
     assert report.successes == 1, report.failures
-    assert report.recoveries[0] >= 1
+    assert report.recoveries == (1,)
     with DemoFile(tmp_path / "demo.hdf5") as demos:
         demo = demos["demo_0"]
         runs = demo.attrs["options"]
-        assert demo.attrs["recoveries"] == report.recoveries[0]
+        assert [(r["step"].split("(")[0], r["terminated"]) for r in runs] == [
+            ("pick", True),
+            ("place_on", False),
+            ("pick", True),
+            ("place_on", True),
+        ]
         truth = Segmentation.from_data(demo.attrs["segmentation"])
         assert [f"{s.op}({', '.join(s.args)})" for s in truth.segments] == [r["step"] for r in runs]
-        assert [s.op for s in truth.segments].count("pick") >= 2
         checked = verify(demo, truth, _scene(task))
         for run, seg in zip(runs, checked.segments, strict=True):
             assert seg.passed == run["terminated"], checked.table()

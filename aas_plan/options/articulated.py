@@ -69,21 +69,34 @@ def _facing(out: np.ndarray, pitch: float = 0.0) -> list[np.ndarray]:
 def _handle_frame(w: World, joint: int, out: np.ndarray, centre: np.ndarray, travel: float) -> np.ndarray:
     """How to take a drawer's handle: head-on or tipped down over it (a low drawer by the
     table), the first frame with which the model lets the open hand come in to the handle and
-    pull it out ``travel`` touching nothing but the drawer; nearest the hand's own frame first."""
-    arm = w.arm
-    part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
-    links = np.flatnonzero(w.probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    pull it out ``travel`` touching neither the table nor any fixture but the handle (a thing
+    in the way is nudged aside); nearest the hand's own frame first (a wrist turned far round
+    does not always come to the frame it was sent to)."""
+    arm, m = w.arm, w.model
+    part = subtree(m, int(m.jnt_bodyid[joint]))
+    movable = {b for name in w.scene.objects for b in w.bodies(name)}
+    handle = set(_handle(w, joint, out).tolist()) | set(np.flatnonzero(np.isin(m.geom_bodyid, list(movable))))
+    links = np.flatnonzero(w.probe.robot_geom & ~np.isin(np.arange(m.ngeom), list(w.hand_geoms)))
     tried: list[np.ndarray] = []
     for pitch in PITCHES:
         frames = sorted(_facing(out, pitch), key=lambda f: float(np.linalg.norm(rotation_error(f, arm.mat))))
         for frame in frames:
             tried.append(frame)
             probe = w.probe_now()
-            start = probe.solve(centre - frame[:, 2] * 0.10, frame, probe.q, rest=w.home_q)
-            if start is None:
+            back = centre - frame[:, 2] * 0.10
+            q = probe.solve(back, frame, probe.q, rest=w.home_q)
+            for k in range(1, 6):  # in to the handle: only the handle may be touched
+                if q is None or any(t.other_geom not in handle for t in probe.touches(q)):
+                    q = None
+                    break
+                q = probe.solve(back + (centre - back) * k / 5, frame, q)
+            if q is None or any(t.other_geom not in handle for t in probe.touches(q)):
                 continue
-            way = [(centre, frame), (centre + out * travel, frame)]
-            if probe.free_path(way, start, None, ignore=part, links=(links, PUSH_CLEARANCE)) is not None:
+            way = [(centre + out * travel, frame)]
+            if (
+                probe.free_path(way, q, None, ignore=part | movable, links=(links, PUSH_CLEARANCE))
+                is not None
+            ):
                 return frame
     return tried[0]
 

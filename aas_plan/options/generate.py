@@ -98,15 +98,23 @@ def _env(bddl: str, images: bool) -> Any:
     return ControlEnv(bddl_file_name=bddl, **kwargs)
 
 
+#: ``disturb(world, frame)``, called after each step: change the live scene (a robustness study
+#: knocking a held object away, say); `execute` then sees what happened and recovers.
+Disturb = Callable[[World, int], None]
+
+
 class _Recorder:
     """Steps the env and keeps the camera images each step returns (``obs[t]`` follows ``actions[t]``)."""
 
-    def __init__(self, env: Any, images: bool) -> None:
-        self.env = env
+    def __init__(self, env: Any, images: bool, world: World, disturb: Disturb | None = None) -> None:
+        self.env, self.world, self.disturb, self.frame = env, world, disturb, 0
         self.obs: dict[str, list[np.ndarray]] = {name: [] for name in CAMERAS.values()} if images else {}
 
     def __call__(self, action: np.ndarray) -> None:
         out = self.env.step(action)
+        self.frame += 1
+        if self.disturb is not None:
+            self.disturb(self.world, self.frame)
         for camera, name in CAMERAS.items():
             if name in self.obs:
                 self.obs[name].append(np.asarray(out[0][f"{camera}_image"], dtype=np.uint8))
@@ -121,11 +129,12 @@ def rollouts(
     scene: Scene | None = None,
     plan: Plan | None = None,
     max_recoveries: int = MAX_RECOVERIES,
+    disturb: Disturb | None = None,
 ) -> Iterator[Rollout]:
     """Run the plan ``n`` times; rollout ``i`` starts from LIBERO's init state ``(seed + i) mod 50``
     (or a reset with seed ``seed + i`` when the task has none or ``init="sampled"``). A rollout
     that the options or the env cannot complete is a failed rollout with its reason, never an
-    exception."""
+    exception. ``disturb`` may change the scene after each step (see `Disturb`)."""
     path = os.fspath(bddl)
     scene = scene or load_bddl(path)
     if plan is None:
@@ -140,7 +149,7 @@ def rollouts(
             label = f"sampled:{seed + i}" if states is None else f"libero:{(seed + i) % len(states)}"
             try:
                 env = env or _env(path, images)
-                yield _rollout(env, scene, plan, i, seed + i, states, label, images, max_recoveries)
+                yield _rollout(env, scene, plan, i, seed + i, states, label, images, max_recoveries, disturb)
             except Exception as err:  # the env itself failed (e.g. an unstable simulation)
                 if env is not None:
                     env.close()
@@ -161,6 +170,7 @@ def _rollout(
     label: str,
     images: bool,
     max_recoveries: int,
+    disturb: Disturb | None = None,
 ) -> Rollout:
     env.seed(seed)
     env.reset()
@@ -175,7 +185,7 @@ def _rollout(
     env.sim.set_state_from_flattened(flat)
     env.sim.forward()
     world = World(env.sim.model._model, env.sim.data._data, scene)
-    record = _Recorder(env, images)
+    record = _Recorder(env, images, world, disturb)
     episode = execute(world, record, plan, reserve_last=1, max_recoveries=max_recoveries)
     episode.states.append(world.state())  # the final frame, after the last action
     episode.actions.append(np.zeros(7))
@@ -215,6 +225,7 @@ def generate(
     keep_failures: bool = False,
     progress: Callable[[Rollout], None] | None = None,
     max_recoveries: int = MAX_RECOVERIES,
+    disturb: Disturb | None = None,
 ) -> GenerationReport:
     """Generate ``n`` rollouts of the task and write the successful ones (all with
     ``keep_failures``) as LIBERO-format HDF5 with the ground-truth segmentation of each demo in
@@ -228,7 +239,7 @@ def generate(
     failures: list[str] = []
     recoveries: list[int] = []
     successes = frames = 0
-    for roll in rollouts(path, n, seed, init, images, scene, found, max_recoveries):
+    for roll in rollouts(path, n, seed, init, images, scene, found, max_recoveries, disturb):
         if progress:
             progress(roll)
         successes += roll.success
