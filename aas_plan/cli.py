@@ -16,6 +16,7 @@ from aas_plan.bddl.model import formula_atoms
 from aas_plan.domain import domain_text, to_pddl
 from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
+from aas_plan.options.execute import MAX_RECOVERIES
 from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
 from aas_plan.schema import LIBERO_SCHEMA
 from aas_plan.segments import SegmentationError, compare, load_segmentations, mean_metrics, validate
@@ -332,6 +333,17 @@ class _Progress:
         )
 
 
+def _non_negative(text: str) -> int:
+    """An argparse type: a whole number, zero or more."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected 0 or more, got {value}")
+    return value
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     """``aas-plan generate FILE.bddl -n 10 -o OUT.hdf5``: scripted demos with known boundaries."""
     if _scene_or_exit(args.bddl_file) is None:
@@ -352,6 +364,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
             images=args.images,
             keep_failures=args.keep_failures,
             progress=lambda rollout: bar.step(rollout.success),
+            max_recoveries=args.max_recoveries,
         )
     except ImportError as err:
         _print_err(f"error: {err}")
@@ -359,7 +372,11 @@ def cmd_generate(args: argparse.Namespace) -> int:
     except ValueError as err:
         _print_err(f"error: {err}")
         return EXIT_NO_PLAN
-    print(f"{report.task}: {report.successes}/{report.attempts} rollouts succeeded; wrote {report.path}")
+    recovered = sum(1 for k in report.recoveries if k)
+    print(
+        f"{report.task}: {report.successes}/{report.attempts} rollouts succeeded"
+        f" ({recovered} with recoveries); wrote {report.path}"
+    )
     for failure in report.failures:
         print(f"  failed: {failure}")
     return EXIT_OK if report.successes else EXIT_REJECTED
@@ -525,6 +542,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--keep-failures", action="store_true", help="write failed rollouts too (attr success=false)"
+    )
+    p.add_argument(
+        "--max-recoveries",
+        type=_non_negative,
+        default=MAX_RECOVERIES,
+        help=f"how often a rollout may plan again from what it observes (default {MAX_RECOVERIES})",
     )
     p.set_defaults(run=cmd_generate)
 

@@ -371,3 +371,29 @@ def test_a_carry_near_full_stretch_comes_in_slowly(
     task = libero_task("libero_goal", "put_the_bowl_on_the_plate")
     report = generate(task, 1, tmp_path / "demo.hdf5", seed=init)
     assert report.successes == 1, report.failures
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_book_goes_into_a_narrow_compartment_only_turned_to_it(
+    libero_task: Callable[[str, str], Path],
+) -> None:
+    """The caddy's front compartment is 5.5 cm deep: the book, held by its top edge some 45° off
+    it, fits only turned by the wrist. The best release poses turn it, and the rollout puts it in
+    (LIBERO's own check; this failed before the placement sampled turns)."""
+    from aas_plan.options import placing
+    from aas_plan.options.generate import rollouts
+
+    task = libero_task("libero_90", "STUDY_SCENE2_pick_up_the_book_and_place_it_in_the_front_compartment")
+    target = "desk_caddy_1_front_contain_region"
+    seen: dict[str, list[placing.Placement]] = {}
+
+    def look(w: Any, frame: int) -> None:
+        if "found" not in seen and w.holds(("grasped", "black_book_1")) and w.arm.pos[2] > 1.05:
+            seen["found"] = placing.candidates(w, "black_book_1", target)
+
+    roll = next(rollouts(task, 1, disturb=look))
+    found = seen["found"]
+    assert found, "no spot of the compartment holds the book"
+    assert all(abs(p.turn) > 0.2 for p in found[:5])  # the best ones turn the book to the compartment
+    assert roll.success, roll.reason

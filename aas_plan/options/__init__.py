@@ -1,12 +1,15 @@
-"""Executable options: a scripted OSC_POSE policy per operator of Σ, run in sequence with each
-option's termination β checked on the sim predicates, and demonstrations with known boundaries
-generated in real LIBERO scenes (`generate`, which needs the ``libero`` extra)."""
+"""Executable options: a scripted OSC_POSE policy per operator of Σ (its poses sampled and
+checked on the model), run with execution monitoring — each option's β (its effects) checked on
+the sim predicates, the task planned again from observed facts where the plan no longer reaches
+the goal — and demonstrations with known boundaries generated in real LIBERO scenes
+(`generate`, which needs the ``libero`` extra)."""
 
 from aas_plan.options.execute import Episode, OptionRun, execute
 from aas_plan.options.generate import GenerationReport, Rollout, generate, rollouts
 from aas_plan.options.geometry import Grasp, HeightMap, height_map, plan_grasp
 from aas_plan.options.policies import POLICIES
 from aas_plan.options.pushing import plan_push
+from aas_plan.options.reach import Probe
 from aas_plan.options.world import World
 
 __all__ = [
@@ -16,6 +19,7 @@ __all__ = [
     "Grasp",
     "HeightMap",
     "OptionRun",
+    "Probe",
     "Rollout",
     "World",
     "execute",

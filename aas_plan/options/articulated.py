@@ -84,7 +84,7 @@ def _handle_frame(w: World, joint: int, out: np.ndarray, centre: np.ndarray, tra
             tried.append(frame)
             probe = w.probe_now()
             back = centre - frame[:, 2] * 0.10
-            q = probe.solve(back, frame, probe.q, rest=w.home_q)
+            q = w.solve(back, frame)
             for k in range(1, 6):  # in to the handle: only the handle may be touched
                 if q is None or any(t.other_geom not in handle for t in probe.touches(q)):
                     q = None
@@ -164,7 +164,7 @@ def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) ->
     part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
     probe = w.probe_now()
     for frame in frames:
-        q = probe.solve(way[0], frame, probe.q, rest=w.home_q)
+        q = w.solve(way[0], frame)
         if q is None:
             continue
         path = [(p, frame) for p in way[1:]]

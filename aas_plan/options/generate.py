@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
@@ -23,7 +24,12 @@ from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoRecord, write_demo_file
 
-SETTLE_STEPS = 10  # LIBERO's objects drop ~7 cm after a reset; let them land before recording
+#: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
+#: low table): before recording, step at least this many times and on until nothing moves faster
+#: than ``SETTLED`` (m/s), at most ``SETTLE_MAX`` steps.
+SETTLE_STEPS = 10
+SETTLE_MAX = 80
+SETTLED = 0.01
 CAMERAS = {"agentview": "agentview_rgb", "robot0_eye_in_hand": "eye_in_hand_rgb"}
 
 
@@ -160,6 +166,20 @@ def rollouts(
             env.close()
 
 
+def _settle(env: Any) -> None:
+    """Zero actions until the objects have landed (see `SETTLE_STEPS`)."""
+    model, data = env.sim.model._model, env.sim.data._data
+    free = [
+        int(model.jnt_dofadr[j]) for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE
+    ]
+    linear = np.array([a + k for a in free for k in range(3)], dtype=int)
+    for step in range(SETTLE_MAX):
+        env.step(np.zeros(7))
+        moving = float(np.abs(data.qvel[linear]).max()) if len(linear) else 0.0
+        if step + 1 >= SETTLE_STEPS and moving < SETTLED:
+            return
+
+
 def _rollout(
     env: Any,
     scene: Scene,
@@ -176,8 +196,7 @@ def _rollout(
     env.reset()
     if states is not None:
         env.set_init_state(states[seed % len(states)])
-    for _ in range(SETTLE_STEPS):
-        env.step(np.zeros(7))
+    _settle(env)
     # rebuild from the saved XML with the state restored, as LIBERO's recorders do
     xml = env.sim.model.get_xml()
     flat = env.sim.get_state().flatten()

@@ -1,5 +1,6 @@
 """Scene geometry read off a MuJoCo state: bodies' collision geoms, height maps by ray casting,
-and top-down pinch grasps chosen from the height map (no per-object tables)."""
+top-down pinch candidates from the height map (no per-object tables), and what the fingers of a
+pinch would close on (rays across the pads)."""
 
 from __future__ import annotations
 

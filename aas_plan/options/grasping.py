@@ -1,5 +1,7 @@
-"""The top-down pinch every grasping policy shares: plan a grasp on the current height map,
-go over whatever lies on the way, descend, close."""
+"""The pinch every grasping policy shares: candidates from the current height map, kept where
+the fingers would close on the object (rays across the pads) and the model lets the arm come
+down to them (the probe), upright or leaning; then go over whatever lies on the way, descend,
+close."""
 
 from __future__ import annotations
 
@@ -70,7 +72,7 @@ def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
     ``ARM_CLEARANCE`` to spare)."""
     opening = grasp.half_open
     probe = w.probe_now()
-    start = probe.solve(approach_start(grasp, frame, top), frame, probe.q, rest=w.home_q)
+    start = w.solve(approach_start(grasp, frame, top), frame)
     if start is None:
         return False
     links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))

@@ -32,13 +32,16 @@ CHECKED = 10  # candidates checked on the model, best first
 CLEARANCE = 0.003  # the hand and the object keep this far from everything on the way down (m)
 STEP = 0.03  # poses checked on the way down, this far apart (m)
 WRIST_ROOM = 0.15  # a turn must leave the last joint this far inside its range (rad)
+SIDE_ROOM = 0.03  # a side approach starts this far clear of the region and the object (m)
+ROOFED = 0.5  # a region is under a roof where more of its box than this lies under something
 
 
 @dataclass(frozen=True)
 class Placement:
     """A release pose: the object's origin spot (xy), the wrist turn from now, the grip site's
-    position and yaw at release, the surface under the object there, and the score (lower is
-    better)."""
+    position and yaw at release, the surface under the object there, the score (lower is
+    better), and, for a region covered from above (a shelf, the microwave), the horizontal
+    direction the object comes in along (None: straight down)."""
 
     spot: np.ndarray
     turn: float
@@ -46,6 +49,15 @@ class Placement:
     yaw: float
     support: float
     score: float
+    side: np.ndarray | None = None
+
+    def way_in(self, travel: float, room: float) -> list[np.ndarray]:
+        """Grip-site points from above the way in to the release: straight down from ``travel``,
+        or down outside the region (``room`` out along ``side``) and then in."""
+        if self.side is None:
+            return [np.array([*self.grip[:2], travel]), self.grip]
+        outside = self.grip - self.side * room
+        return [np.array([*outside[:2], travel]), outside, self.grip]
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -149,9 +161,18 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     above_bottom = origin[2] - pts[:, 2].min()  # the origin's height over the object's lowest point
     hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     where, box = spots(w, target, obj)
+    reach = np.abs(pts[:, :2] - origin[:2]).max(0) + 0.02
+    ignore = arm.bodies | w.bodies(obj)
     if hmap is None:
-        reach = np.abs(pts[:, :2] - origin[:2]).max(0) + 0.02
-        hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], arm.bodies | w.bodies(obj))
+        hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
+    # under a roof (a shelf, the microwave) the rays from above meet the roof: look from inside
+    roof = _region_top(w, target)
+    if roof is not None and not _roofed(hmap, box, roof):
+        roof = None  # open above (walls round it do not make a roof)
+    inner = None
+    if roof is not None:  # from the box's middle height: the roof's slab may reach below its top
+        middle = float(w.data.site_xpos[w.site(target)][2])
+        inner = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore, top=middle)
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -160,44 +181,92 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     for turn in _turns(w):
         rot = _rot_z(float(turn))
         support = support_under(hmap, foot @ rot.T, where)
-        for c, z in zip(where, support, strict=True):
-            rest = np.array([*c, z + above_bottom])
-            if not np.isfinite(z) or not _holds_there(w, obj, target, rest):
+        below = support if inner is None else support_under(inner, foot @ rot.T, where)
+        for c, z, z_in in zip(where, support, below, strict=True):
+            covered = roof is not None and np.isfinite(z_in)
+            rest_z = z_in if covered else z
+            rest = np.array([*c, rest_z + above_bottom])
+            if not np.isfinite(rest_z) or not _holds_there(w, obj, target, rest):
                 continue
             spread = float(np.linalg.norm(c - box.mean(0)))
             came = float(np.linalg.norm(c - origin[:2]))
-            score = z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
+            score = rest_z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
             grip_xy = c - rot @ offset[:2]
-            release = np.array([*grip_xy, z + DROP - hang])
-            out.append(Placement(c, float(turn), release, yaw + float(turn), float(z), float(score)))
+            release = np.array([*grip_xy, rest_z + DROP - hang])
+            for side in _sides(w, c) if covered else [None]:
+                place = Placement(
+                    c, float(turn), release, yaw + float(turn), float(rest_z), float(score), side
+                )
+                out.append(place)
     out.sort(key=lambda p: p.score)
     return out
 
 
-def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
-    """On the model: the arm reaches the release pose straight down from ``travel``, and neither
-    the robot nor the held object (carried as it hangs now) touches anything on the way."""
+def _region_top(w: World, target: str) -> float | None:
+    """The top of a container region's box (LIBERO's In box), None for other targets."""
+    if not w.is_region(target) or ("container", target) not in w.problem.init:
+        return None
+    site = w.site(target)
+    ext = np.abs(w.data.site_xmat[site].reshape(3, 3) @ w.model.site_size[site])
+    return float(w.data.site_xpos[site][2] + ext[2])
+
+
+def _roofed(hmap: HeightMap, box: np.ndarray, top: float) -> bool:
+    """Whether most of a region's box lies under something higher than its top."""
+    xs = (hmap.x >= box[0][0]) & (hmap.x <= box[1][0])
+    ys = (hmap.y >= box[0][1]) & (hmap.y <= box[1][1])
+    inside = hmap.height[np.ix_(xs, ys)]
+    return bool(inside.size) and float(np.mean(inside > top)) > ROOFED
+
+
+def _sides(w: World, spot: np.ndarray) -> list[np.ndarray]:
+    """Horizontal directions to come in along to ``spot``: away from the arm's base first, then
+    square to it either way (the far side of a shelf is out of reach)."""
+    base = np.array(w.data.xpos[w.model.body("robot0_base").id][:2])
+    ahead = spot - base
+    ahead /= max(float(np.linalg.norm(ahead)), 1e-9)
+    across = np.array([-ahead[1], ahead[0]])
+    return [np.array([*v, 0.0]) for v in (ahead, across, -across)]
+
+
+def room(w: World, obj: str, target: str) -> float:
+    """How far outside a region a side approach starts: past the box and the object's reach."""
+    _, box = spots(w, target, obj)
+    pts = w.points(obj)
+    return float(np.ptp(box, axis=0).max() / 2 + np.ptp(pts[:, :2], axis=0).max() / 2 + SIDE_ROOM)
+
+
+def clear_way(w: World, obj: str, place: Placement, travel: float, room: float = 0.0) -> bool:
+    """On the model: the arm reaches the release pose by `Placement.way_in` from ``travel``, and
+    neither the robot nor the held object (carried as it hangs now) touches anything on the way."""
     probe = w.probe_now()
     body = w.body(obj)
     frame = top_down(place.yaw)
     here = probe.pose(probe.q)
     probe.hold(body, *probe.relative(body, *here))
     try:
-        start = probe.solve(np.array([*place.grip[:2], travel]), frame, probe.q, rest=w.home_q)
+        first, *rest = place.way_in(travel, room)
+        start = w.solve(first, frame)
         if start is None:
             return False
-        way = probe.free_path(
-            [(place.grip, frame)], start, ignore=w.bodies(obj), clearance=CLEARANCE, step=STEP
-        )
+        path = [(p, frame) for p in rest]
+        way = probe.free_path(path, start, ignore=w.bodies(obj), clearance=CLEARANCE, step=STEP)
         return way is not None
     finally:
         probe.release()
 
 
 def choose(w: World, obj: str, target: str, travel: float) -> Placement:
-    """The best candidate whose way down the model admits (the best by the height map where none
-    does); ValueError where the object would rest inside the target nowhere."""
+    """The best candidate whose way in the model admits (where none does, the best by the height
+    map from above); ValueError where the object would rest inside the target nowhere, or only
+    under a roof the way in to which is not clear."""
     found = candidates(w, obj, target)
     if not found:
         raise ValueError(f"no spot of {target} holds {obj} by LIBERO's test")
-    return next((p for p in found[:CHECKED] if clear_way(w, obj, p, travel)), found[0])
+    out = room(w, obj, target)
+    clear = next((p for p in found[:CHECKED] if clear_way(w, obj, p, travel, out)), None)
+    if clear is not None:
+        return clear
+    if found[0].side is not None:  # in along the side under a roof is no gamble worth taking
+        raise ValueError(f"no way in under {target} is clear for the hand with {obj} as it is held")
+    return found[0]

@@ -14,6 +14,7 @@ from aas_plan.options.articulated import close_unit, open_unit, turn_off, turn_o
 from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to
 from aas_plan.options.geometry import CLEARANCE, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
+from aas_plan.options.placing import DROP
 from aas_plan.options.pushing import push
 from aas_plan.options.world import World
 
@@ -21,7 +22,9 @@ Policy = Callable[..., Iterator[Action]]
 
 LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window over a table zone
 MAX_LIFT = 0.30  # and on, to this much, while it still counts as where it was
+ASTRAY = 1.2  # a joint this far (rad) from the reset posture sends the arm back toward it first
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
+SIDE_STEP = 0.02  # requested step (m) moving a held thing in under a roof, and the hand back out
 
 
 def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
@@ -30,6 +33,10 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
     that still counts as on or in ``place`` after the lift (a pan hanging from its handle) is
     lifted on, to ``MAX_LIFT``."""
     arm = w.arm
+    if np.abs(w.probe_now().q - w.home_q).max() > ASTRAY:
+        # a posture far from the reset one (a failed reach for something that fell) can leave OSC
+        # unable to come down again: back toward the reset posture first
+        yield from move(arm, w.home, arm.yaw, OPEN, tol=0.03, max_steps=30)
     center = np.array(w.data.xipos[w.body(obj)])
     for attempt in range(2):
         # a retry turns the wrist the other way round: what stopped it may be the arm itself
@@ -51,7 +58,7 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
 
 def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     """Carry the held object above the best release pose (`placing.choose`), turning the wrist on
-    the way as it asks, lower it, let go, rise."""
+    the way as it asks, lower it (under a roof: outside it, then in along the side), let go, rise."""
     arm, m, d = w.arm, w.model, w.data
     grip = arm.pos
     pts = w.points(obj)
@@ -66,19 +73,27 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     place = placing.choose(w, obj, target, max(grip[2], clear - hang + 0.03))
     travel = max(grip[2], place.grip[2] + 0.04, clear - hang + 0.03)
     yaw = place.yaw
+    way = place.way_in(travel, placing.room(w, obj, target))
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
-    above = np.array([*place.grip[:2], travel])
+    above = way[0]
     base_xy = np.array(d.xpos[m.body("robot0_base").id][:2])
-    if np.linalg.norm(place.grip[:2] - base_xy) > FAR_REACH:
+    if np.linalg.norm(above[:2] - base_xy) > FAR_REACH:
         # near the arm's full stretch an overshoot straightens the elbow, and OSC cannot pull back
         # out of that: stop short, then come in slowly
-        way = above - arm.pos
-        way[2] = 0.0
-        short = above - way / max(float(np.linalg.norm(way)), 1e-9) * min(0.06, float(np.linalg.norm(way)))
+        leg = above - arm.pos
+        leg[2] = 0.0
+        short = above - leg / max(float(np.linalg.norm(leg)), 1e-9) * min(0.06, float(np.linalg.norm(leg)))
         yield from move(arm, short, yaw, CLOSE, tol=0.015)
         yield from move(arm, above, yaw, CLOSE, tol=0.01, max_step=0.015, settle=True)
     else:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
+    if place.side is not None:  # under a roof: down outside it, then in along the side
+        yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
+        yield from move(arm, way[2], yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
+        yield from hold(arm, arm.pos, yaw, OPEN, 6)
+        yield from move(arm, way[1], yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
+        return
     # the object may have tilted in the fingers on the way: if, as it hangs now, it would come down
     # on something higher (a wall), lower it only to that
     foot = placing.base(w.points(obj), np.array(d.xpos[w.body(obj)]))
@@ -86,6 +101,11 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     now = float(placing.support_under(hmap, foot, place.spot[None])[0])  # turned as it hangs now
     release_z = place.grip[2] + max(0.0, now - place.support)
     yield from move(arm, np.array([*arm.pos[:2], release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
+    # on down until it rests on something (a tall thin thing let go above its support tips over)
+    for action in move(arm, arm.pos - np.array([0.0, 0.0, 2 * DROP]), yaw, CLOSE, tol=0.003, max_step=0.01):
+        if w.set_down(obj):
+            break
+        yield action
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
     yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
 

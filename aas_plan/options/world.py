@@ -81,6 +81,13 @@ class World:
                 return True
         return False
 
+    def solve(self, pos: np.ndarray, frame: np.ndarray) -> np.ndarray | None:
+        """Joint values for a grip pose on the synced probe: from the arm's posture now, else
+        from the reset posture (the arm may be far off in a posture the solver cannot leave)."""
+        probe = self.probe_now()
+        found = probe.solve(pos, frame, probe.q, rest=self.home_q)
+        return found if found is not None else probe.solve(pos, frame, self.home_q, rest=self.home_q)
+
     def probe_now(self) -> Probe:
         """The probe, synced to the live state."""
         self.probe.sync(self.data)
@@ -100,6 +107,22 @@ class World:
             if (g1 in hand) != (g2 in hand):
                 return False
         return True
+
+    def set_down(self, name: str) -> bool:
+        """Whether held object ``name`` has come down on something: it touches something other
+        than itself and the robot, or the hand does (a rim it is being pushed onto)."""
+        self.replay.set_state(self.state())
+        data, m = self.replay.data, self.model
+        mine = set(self.geoms(name).tolist())
+        robot, hand = self.probe.robot_geom, self.hand_geoms
+        for i in range(data.ncon):
+            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
+            for a, b in ((g1, g2), (g2, g1)):
+                if robot[b] or b in mine or m.geom_group[b] != 0:
+                    continue
+                if a in mine or a in hand:
+                    return True
+        return False
 
     def highest_between(
         self, a: np.ndarray, b: np.ndarray, margin: float, ignore: set[int], step: float
