@@ -67,34 +67,40 @@ def test_generated_demos_succeed_and_carry_their_segmentation(
 @pytest.mark.libero
 @pytest.mark.slow
 def test_generated_demo_replays_in_libero(generated: Generated) -> None:
-    """Rebuilt from its model XML and driven by its recorded actions, LIBERO reproduces the states
-    (LIBERO's create_dataset warns past 0.01) and its own success check passes at the end."""
+    """Every demo, rebuilt from its model XML in a fresh env (as LIBERO's create_dataset does)
+    and driven by its recorded actions, reproduces the recorded states (the later rollouts too,
+    which `generate` runs without a recompile) and LIBERO's own success check passes at the end."""
     from libero.libero.envs.env_wrapper import ControlEnv
 
     bddl, report = generated["bowl"]
-    env = ControlEnv(
-        bddl_file_name=str(bddl), use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
-    )
-    try:
-        assert report.path is not None
-        with DemoFile(report.path) as demos:
-            demo = demos["demo_0"]
-            states = demo.states_at(list(range(demo.T)))
-            actions = np.asarray(demo.dataset("actions"))
-            env.reset()
-            env.env.reset_from_xml_string(demo.model_xml)
-            env.sim.set_state_from_flattened(states[0])
-            env.sim.forward()
-            worst = 0.0
-            for t in range(demo.T - 1):
-                env.step(actions[t])
-                worst = max(worst, float(np.abs(env.sim.get_state().flatten()[1:] - states[t + 1][1:]).max()))
-            assert worst < 0.01
-            env.sim.set_state_from_flattened(states[-1])
-            env.sim.forward()
-            assert env.env._check_success()
-    finally:
-        env.close()
+    assert report.path is not None
+    with DemoFile(report.path) as demos:
+        assert len(demos) >= 2
+        for demo in demos:
+            env = ControlEnv(
+                bddl_file_name=str(bddl),
+                use_camera_obs=False,
+                has_offscreen_renderer=False,
+                has_renderer=False,
+            )
+            try:
+                states = demo.states_at(list(range(demo.T)))
+                actions = np.asarray(demo.dataset("actions"))
+                env.reset()
+                env.env.reset_from_xml_string(demo.model_xml)
+                env.sim.set_state_from_flattened(states[0])
+                env.sim.forward()
+                worst = 0.0
+                for t in range(demo.T - 1):
+                    env.step(actions[t])
+                    error = np.abs(env.sim.get_state().flatten()[1:] - states[t + 1][1:]).max()
+                    worst = max(worst, float(error))
+                assert worst < 1e-6, (demo.demo_id, worst)
+                env.sim.set_state_from_flattened(states[-1])
+                env.sim.forward()
+                assert env.env._check_success()
+            finally:
+                env.close()
 
 
 @pytest.mark.libero

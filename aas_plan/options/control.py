@@ -16,6 +16,12 @@ ROT_SCALE = 0.5
 OPEN, CLOSE, HOLD = -1.0, 1.0, 0.0
 #: OSC covers about 40 % of a requested offset in one 50 ms step; ask for more than is left.
 GAIN, ROT_GAIN = 2.0, 1.5
+#: At full stretch (the elbow at its limit) OSC cannot pull the hand back toward the base (the
+#: Jacobian is singular there): pitch the hand toward the base by ``UNSTRETCH_PITCH`` (rad),
+#: holding its position, until the elbow is ``BENT`` (rad) off the limit, at most
+#: ``UNSTRETCH_STEPS`` steps, when a move must come at least ``PULL_BACK`` (m) nearer the base;
+#: the elbow counts as stretched within ``STRETCHED`` of the limit.
+STRETCHED, BENT, UNSTRETCH_PITCH, UNSTRETCH_STEPS, PULL_BACK = 0.15, 0.4, 0.3, 20, 0.03
 
 Action = np.ndarray
 
@@ -55,6 +61,11 @@ class Arm:
         if self.site < 0 or min(joints) < 0:
             raise ValueError(f"the model has no Panda gripper named {prefix}*")
         self.finger_qpos = [int(model.jnt_qposadr[j]) for j in joints]
+        elbow = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "robot0_joint4")
+        self.elbow_qpos = int(model.jnt_qposadr[elbow]) if elbow >= 0 else -1
+        self.elbow_limit = float(model.jnt_range[elbow][1]) if elbow >= 0 else np.inf
+        base = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot0_base")
+        self.base = int(base) if base >= 0 else 0
         wrist = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "robot0_joint7")
         self.wrist_qpos = int(model.jnt_qposadr[wrist]) if wrist >= 0 else -1
         self.wrist_range = tuple(model.jnt_range[wrist]) if wrist >= 0 else (-np.inf, np.inf)
@@ -77,6 +88,14 @@ class Arm:
         """Yaw of the closing direction (the site's x axis) in the table plane."""
         x = self.mat[:, 0]
         return float(np.arctan2(x[1], x[0]))
+
+    def reach(self, point: np.ndarray) -> float:
+        """Horizontal distance (m) of ``point`` from the arm's base."""
+        return float(np.linalg.norm(np.asarray(point)[:2] - self.data.xpos[self.base][:2]))
+
+    def stretched(self, margin: float = STRETCHED) -> bool:
+        """Whether the elbow is within ``margin`` (rad) of straight (its joint limit)."""
+        return self.elbow_qpos >= 0 and float(self.data.qpos[self.elbow_qpos]) > self.elbow_limit - margin
 
     @property
     def half_opening(self) -> float:
@@ -138,7 +157,13 @@ def move(
     ``settle``, has come to rest), it stalls against something, or ``max_steps`` pass."""
     trail: list[np.ndarray] = []
     angles: list[float] = []
+    unstretched = 0
     for _ in range(max_steps):
+        if unstretched < 2 and arm.stretched() and arm.reach(target) < arm.reach(arm.pos) - PULL_BACK:
+            unstretched += 1
+            yield from unstretch(arm, grip)
+            trail.clear()
+            angles.clear()
         dist, angle = arm.error(target, yaw)
         pos = arm.pos
         moving = bool(trail) and float(np.linalg.norm(pos - trail[-1])) > 0.002
@@ -149,6 +174,24 @@ def move(
         trail.append(pos)
         angles.append(angle)
         yield arm.action(target, yaw, grip, max_step)
+
+
+def unstretch(arm: Arm, grip: float) -> Iterator[Action]:
+    """Bend a straight elbow: pitch the hand toward the base, holding its position (see
+    `UNSTRETCH_PITCH`); the next move turns it back."""
+    out = arm.pos - arm.data.xpos[arm.base]
+    out[2] = 0.0
+    axis = np.cross([0.0, 0.0, 1.0], out / max(float(np.linalg.norm(out)), 1e-9))
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, axis, UNSTRETCH_PITCH)
+    turn = np.zeros(9)
+    mujoco.mju_quat2Mat(turn, quat)
+    pitched = turn.reshape(3, 3) @ arm.mat
+    hold = arm.pos
+    for _ in range(UNSTRETCH_STEPS):
+        if not arm.stretched(BENT):
+            return
+        yield arm.action(hold, pitched, grip, 0.02)
 
 
 def rise_to(arm: Arm, z: float, yaw: Orientation, grip: float) -> Iterator[Action]:

@@ -25,9 +25,10 @@ from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoRecord, write_demo_file
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
-#: low table): before recording, step at least this many times and on until nothing moves faster
-#: than ``SETTLED`` (m/s), at most ``SETTLE_MAX`` steps.
-SETTLE_STEPS = 10
+#: low table): before recording, step at least this many times (a falling object moves at
+#: ~0.5 m/s after one 20 Hz step) and on until nothing moves faster than ``SETTLED`` (m/s), at
+#: most ``SETTLE_MAX`` steps.
+SETTLE_STEPS = 3
 SETTLE_MAX = 80
 SETTLED = 0.01
 CAMERAS = {"agentview": "agentview_rgb", "robot0_eye_in_hand": "eye_in_hand_rgb"}
@@ -83,8 +84,8 @@ def _env(bddl: str, images: bool) -> Any:
         from libero.libero.envs.env_wrapper import ControlEnv
     except ImportError as err:
         raise ImportError("generating demos needs the libero extra: pip install 'aas_plan[libero]'") from err
-    # no hard reset: each rollout rebuilds the sim from its saved XML anyway (`_rollout`), so a
-    # second compile per reset would be wasted
+    # no hard reset: LIBERO's reset moves the fixtures in the live model, and the XML saved after
+    # it (`_rollout`) records where; a recompile per reset would cost ~0.5 s and change nothing
     kwargs: dict[str, Any] = {
         "use_camera_obs": False,
         "has_offscreen_renderer": False,
@@ -154,8 +155,11 @@ def rollouts(
         for i in range(n):
             label = f"sampled:{seed + i}" if states is None else f"libero:{(seed + i) % len(states)}"
             try:
+                rebuild = env is None  # a new env's model is not yet one compiled from saved XML
                 env = env or _env(path, images)
-                yield _rollout(env, scene, plan, i, seed + i, states, label, images, max_recoveries, disturb)
+                yield _rollout(
+                    env, scene, plan, i, seed + i, states, label, images, max_recoveries, disturb, rebuild
+                )
             except Exception as err:  # the env itself failed (e.g. an unstable simulation)
                 if env is not None:
                     env.close()
@@ -180,6 +184,27 @@ def _settle(env: Any) -> None:
             return
 
 
+def _restart_from(env: Any, xml: str, rebuild: bool) -> None:
+    """Put the env where a replay of the saved ``xml`` and the current state starts (LIBERO's
+    ``reset_from_xml_string``, then the state): recorded steps then replay exactly. The recompile
+    is needed once per env: a model built by robosuite differs from one compiled from its saved
+    XML (inertia frames, constraint weights), while later resets only move fixed fixtures, which
+    the XML records. The gripper's accumulated command starts at zero, as in a fresh env."""
+    flat = env.sim.get_state().flatten()
+    if rebuild:
+        env.env.reset_from_xml_string(xml)
+    else:  # reset_from_xml_string without the compile (~0.5 s) and the garbage collection
+        env.env.deterministic_reset = True
+        try:
+            env.env.reset()
+        finally:
+            env.env.deterministic_reset = False
+    for robot in env.env.robots:
+        robot.gripper.current_action = np.zeros_like(robot.gripper.current_action)
+    env.sim.set_state_from_flattened(flat)
+    env.sim.forward()
+
+
 def _rollout(
     env: Any,
     scene: Scene,
@@ -191,18 +216,15 @@ def _rollout(
     images: bool,
     max_recoveries: int,
     disturb: Disturb | None = None,
+    rebuild: bool = True,
 ) -> Rollout:
     env.seed(seed)
     env.reset()
     if states is not None:
         env.set_init_state(states[seed % len(states)])
     _settle(env)
-    # rebuild from the saved XML with the state restored, as LIBERO's recorders do
     xml = env.sim.model.get_xml()
-    flat = env.sim.get_state().flatten()
-    env.env.reset_from_xml_string(xml)
-    env.sim.set_state_from_flattened(flat)
-    env.sim.forward()
+    _restart_from(env, xml, rebuild)
     world = World(env.sim.model._model, env.sim.data._data, scene)
     record = _Recorder(env, images, world, disturb)
     episode = execute(world, record, plan, reserve_last=1, max_recoveries=max_recoveries)

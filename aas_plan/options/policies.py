@@ -25,6 +25,7 @@ MAX_LIFT = 0.30  # and on, to this much, while it still counts as where it was
 ASTRAY = 1.2  # a joint this far (rad) from the reset posture sends the arm back toward it first
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 SIDE_STEP = 0.02  # requested step (m) moving a held thing in under a roof, and the hand back out
+MISSED = 0.03  # the carry ended this far (m) from above the place: the arm cannot get there
 
 
 def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
@@ -87,6 +88,9 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, max_step=0.015, settle=True)
     else:
         yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
+    short_by = float(np.linalg.norm(arm.pos - above))
+    if short_by > MISSED:  # never set it down somewhere else
+        raise ValueError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
     if place.side is not None:  # under a roof: down outside it, then in along the side
         yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
         yield from move(arm, way[2], yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
