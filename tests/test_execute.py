@@ -127,6 +127,40 @@ def test_a_dropped_object_is_picked_again_and_kept_as_what_happened(
 
 @pytest.mark.libero
 @pytest.mark.slow
+def test_with_no_recovery_left_a_step_never_starts_where_its_preconditions_fail(
+    libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """The drawer is shut (in the live sim) while the bowl is carried to it, and no recovery is
+    allowed: the pick still ends (its effects hold), but the place is not started in a state its
+    preconditions do not hold in (its segment could never verify); the rollout fails naming it."""
+    import mujoco
+
+    from aas_plan.options.generate import generate
+    from aas_plan.options.world import World
+
+    task = libero_task("libero_goal", "open_the_top_drawer_and_put_the_bowl_inside")
+    region = "wooden_cabinet_1_top_region"
+    shut: list[int] = []
+
+    def shut_drawer(w: World, frame: int) -> None:
+        if shut or not w.holds(("grasped", "akita_black_bowl_1")):
+            return
+        shut.append(frame)
+        joint = w.joint(region)
+        w.data.qpos[w.model.jnt_qposadr[joint]] = 0.0
+        w.data.qvel[w.model.jnt_dofadr[joint]] = 0.0
+        mujoco.mj_forward(w.model, w.data)
+
+    report = generate(task, 1, tmp_path / "demo.hdf5", disturb=shut_drawer, max_recoveries=0)
+    assert shut, "the bowl was never grasped"
+    assert report.successes == 0
+    assert len(report.failures) == 1
+    assert f"place_in(akita_black_bowl_1, {region}): preconditions do not hold: " in report.failures[0]
+    assert f"accessible({region})" in report.failures[0]
+
+
+@pytest.mark.libero
+@pytest.mark.slow
 def test_generate_never_raises_where_the_options_cannot(libero_task: Callable[[str, str], Path]) -> None:
     """A bowl resting on a cookie box (an object, not a region) used to crash the pick's β with a
     traceback; now every rollout is judged, whatever happens."""

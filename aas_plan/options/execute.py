@@ -117,6 +117,17 @@ class _Runner:
         op = self.schema.operator(step.op)
         return op, bind(op, step.args, self.w.problem, self.static)
 
+    def unmet(self, steps: Sequence[Step]) -> str:
+        """Which preconditions of the first of ``steps`` do not hold now ("" if all do, or none)."""
+        if not steps:
+            return ""
+        failing = [
+            ("" if v else "not ") + fact_text(f)
+            for f, v, pre in self.preconditions(steps[0])
+            if self.w.holds(f, pre) != v
+        ]
+        return "preconditions do not hold: " + "; ".join(failing) if failing else ""
+
     def preconditions(self, step: Step) -> list[Check]:
         """A step's preconditions the sim can tell, in the precondition reading (as `verify`)."""
         op, binding = self.ground(step)
@@ -217,11 +228,19 @@ def execute(
             if not run.terminated:
                 episode.stopped = f"{step}: {run.reason} (after {episode.recoveries} recoveries)"
                 break
-            continue  # the plan may still work in the world even where the model says not
+            # the plan may still work in the world where the model says not, as long as the next
+            # step starts where its preconditions hold (else its segment could never verify)
+            if unmet := runner.unmet(remaining[:1]):
+                episode.stopped = f"{remaining[0]}: {unmet} (after {episode.recoveries} recoveries)"
+                break
+            continue
         found = make_plan(here, planner, schema=schema)
         if isinstance(found, NoPlan):
             if not run.terminated:
                 episode.stopped = f"{step}: {run.reason}; no plan from the observed state: {found.message}"
+                break
+            if unmet := runner.unmet(remaining[:1]):
+                episode.stopped = f"{remaining[0]}: {unmet}; no plan from the observed state: {found.message}"
                 break
             continue
         episode.recoveries += 1
