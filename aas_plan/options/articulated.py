@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from collections.abc import Generator, Iterator
 
-import mujoco
 import numpy as np
 
 from aas_plan.options.control import (
     CLOSE,
     OPEN,
     Action,
+    axis_rotation,
     hold,
     move,
     nearest_yaw,
@@ -142,15 +142,6 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), frame, CLOSE, tol=0.015)
 
 
-def _lean(axis: np.ndarray, angle: float) -> np.ndarray:
-    """The rotation by ``angle`` about the world axis ``axis`` (a unit vector)."""
-    rot = np.zeros(9)
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(quat, axis, angle)
-    mujoco.mju_quat2Mat(rot, quat)
-    return rot.reshape(3, 3)
-
-
 def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) -> np.ndarray:
     """How the closed fingers push a front along ``way`` (grip-site points): pointing down,
     across the push or along it, upright or leaning back off the front (the forearm kept off
@@ -160,7 +151,7 @@ def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) ->
     side = np.cross(np.array([0.0, 0.0, 1.0]), out)
     side /= np.linalg.norm(side)
     upright = [top_down(nearest_yaw(heading + turn, arm.yaw, arm)) for turn in (np.pi / 2, 0.0)]
-    frames: list[np.ndarray] = [_lean(side, lean) @ f for lean in LEANS for f in upright]
+    frames: list[np.ndarray] = [axis_rotation(side, lean) @ f for lean in LEANS for f in upright]
     part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
     probe = w.probe_now()
     for frame in frames:

@@ -40,6 +40,15 @@ def as_matrix(orient: Orientation) -> np.ndarray:
     return top_down(orient) if isinstance(orient, float | int | np.floating) else np.asarray(orient)
 
 
+def axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    """The rotation matrix by ``angle`` (rad) about the unit vector ``axis``."""
+    quat = np.zeros(4)
+    mujoco.mju_axisAngle2Quat(quat, np.asarray(axis, dtype=float), angle)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    return rot.reshape(3, 3)
+
+
 def rotation_error(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     """Axis-angle (world frame) that turns ``current`` into ``target``."""
     quat = np.zeros(4)
@@ -89,9 +98,14 @@ class Arm:
         x = self.mat[:, 0]
         return float(np.arctan2(x[1], x[0]))
 
+    @property
+    def base_xy(self) -> np.ndarray:
+        """Where the arm's base stands (xy)."""
+        return np.array(self.data.xpos[self.base][:2])
+
     def reach(self, point: np.ndarray) -> float:
         """Horizontal distance (m) of ``point`` from the arm's base."""
-        return float(np.linalg.norm(np.asarray(point)[:2] - self.data.xpos[self.base][:2]))
+        return float(np.linalg.norm(np.asarray(point)[:2] - self.base_xy))
 
     def stretched(self, margin: float = STRETCHED) -> bool:
         """Whether the elbow is within ``margin`` (rad) of straight (its joint limit)."""
@@ -179,14 +193,9 @@ def move(
 def unstretch(arm: Arm, grip: float) -> Iterator[Action]:
     """Bend a straight elbow: pitch the hand toward the base, holding its position (see
     `UNSTRETCH_PITCH`); the next move turns it back."""
-    out = arm.pos - arm.data.xpos[arm.base]
-    out[2] = 0.0
+    out = np.array([*(arm.pos[:2] - arm.base_xy), 0.0])
     axis = np.cross([0.0, 0.0, 1.0], out / max(float(np.linalg.norm(out)), 1e-9))
-    quat = np.zeros(4)
-    mujoco.mju_axisAngle2Quat(quat, axis, UNSTRETCH_PITCH)
-    turn = np.zeros(9)
-    mujoco.mju_quat2Mat(turn, quat)
-    pitched = turn.reshape(3, 3) @ arm.mat
+    pitched = axis_rotation(axis, UNSTRETCH_PITCH) @ arm.mat
     hold = arm.pos
     for _ in range(UNSTRETCH_STEPS):
         if not arm.stretched(BENT):

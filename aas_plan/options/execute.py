@@ -117,15 +117,13 @@ class _Runner:
         op = self.schema.operator(step.op)
         return op, bind(op, step.args, self.w.problem, self.static)
 
+    def failing(self, checks: Sequence[Check]) -> list[str]:
+        """The checks that do not hold now, as text ("not on(a, b)" where it must be false)."""
+        return [("" if v else "not ") + fact_text(f) for f, v, pre in checks if self.w.holds(f, pre) != v]
+
     def unmet(self, steps: Sequence[Step]) -> str:
         """Which preconditions of the first of ``steps`` do not hold now ("" if all do, or none)."""
-        if not steps:
-            return ""
-        failing = [
-            ("" if v else "not ") + fact_text(f)
-            for f, v, pre in self.preconditions(steps[0])
-            if self.w.holds(f, pre) != v
-        ]
+        failing = self.failing(self.preconditions(steps[0])) if steps else []
         return "preconditions do not hold: " + "; ".join(failing) if failing else ""
 
     def preconditions(self, step: Step) -> list[Check]:
@@ -175,7 +173,7 @@ class _Runner:
         if done:
             reason = ""  # cut off at the limit, perhaps, but it got there
         elif not reason:
-            failing = [("" if v else "not ") + fact_text(f) for f, v in checks if w.holds(f) != v]
+            failing = self.failing([(f, v, False) for f, v in checks])
             reason = "termination not reached: " + ("; ".join(failing) or "the arm still touches something")
         if self.frames() == start:
             self.act(w.arm.action(w.arm.pos, w.arm.yaw, 0.0, 0.0))  # an option that failed at once: one frame

@@ -14,6 +14,7 @@ from aas_plan.options.control import (
     CLOSE,
     OPEN,
     Action,
+    axis_rotation,
     hold,
     move,
     nearest_yaw,
@@ -44,17 +45,11 @@ MIN_BITE = 0.001  # the fingers must close on at least this much of the object a
 ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything on the way to a grasp (m)
 
 
-def _tilt(axis: int, angle: float) -> np.ndarray:
-    """A rotation by ``angle`` about the grip frame's own x (closing) or y axis."""
-    c, s = np.cos(angle), np.sin(angle)
-    if axis == 0:
-        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 #: How a pinch may lean off the vertical when straight down is blocked (a bowl by a cabinet):
-#: about the closing axis or across it, the least first.
-TILTS = tuple(_tilt(axis, angle) for angle in (0.26, -0.26, 0.52, -0.52) for axis in (1, 0))
+#: rotations about the grip frame's own y or x (closing) axis, the least first.
+TILTS = tuple(
+    axis_rotation(np.eye(3)[axis], angle) for angle in (0.26, -0.26, 0.52, -0.52) for axis in (1, 0)
+)
 
 
 def approach_start(grasp: Grasp, frame: np.ndarray, top: float) -> np.ndarray:

@@ -222,8 +222,7 @@ def _roofed(hmap: HeightMap, box: np.ndarray, top: float) -> bool:
 def _sides(w: World, spot: np.ndarray) -> list[np.ndarray]:
     """Horizontal directions to come in along to ``spot``: away from the arm's base first, then
     square to it either way (the far side of a shelf is out of reach)."""
-    base = np.array(w.data.xpos[w.model.body("robot0_base").id][:2])
-    ahead = spot - base
+    ahead = spot - w.arm.base_xy
     ahead /= max(float(np.linalg.norm(ahead)), 1e-9)
     across = np.array([-ahead[1], ahead[0]])
     return [np.array([*v, 0.0]) for v in (ahead, across, -across)]

@@ -77,8 +77,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     way = place.way_in(travel, placing.room(w, obj, target))
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
     above = way[0]
-    base_xy = np.array(d.xpos[m.body("robot0_base").id][:2])
-    if np.linalg.norm(above[:2] - base_xy) > FAR_REACH:
+    if arm.reach(above) > FAR_REACH:
         # near the arm's full stretch an overshoot straightens the elbow, and OSC cannot pull back
         # out of that: stop short, then come in slowly
         leg = above - arm.pos

@@ -106,8 +106,7 @@ def _path(w: World, obj: str, zone: str) -> list[np.ndarray]:
     margin = radius + 0.12
     lo, hi = np.minimum(start, centre - half) - margin, np.maximum(start, centre + half) + margin
     hmap = height_map(m, d, lo, hi, [], arm.bodies | w.bodies(obj), step=MAP_STEP)
-    base = np.array(d.xpos[m.body("robot0_base").id][:2])
-    return plan_push(hmap, start, radius, float(pts[:, 2].min()), aims + centre, base)
+    return plan_push(hmap, start, radius, float(pts[:, 2].min()), aims + centre, arm.base_xy)
 
 
 def _press_in(
