@@ -170,3 +170,36 @@ def test_generate_never_raises_where_the_options_cannot(libero_task: Callable[[s
     report = generate(task, 1, None)
     assert report.attempts == 1
     assert report.successes + len(report.failures) == 1
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_bottle_that_must_lie_in_the_tray_is_taken_from_the_side_and_laid_down(
+    libero_task: Callable[[str, str], Path], tmp_path: Path
+) -> None:
+    """LIBERO's In tests the tray's box, height included, and a standing ketchup bottle's origin
+    is above it: no spot holds it standing. The pick looks ahead, takes it with a level side
+    pinch, turns the hand down in the air, and the place lays it in the tray; both segments
+    verify and the bottle lies at the end."""
+    import mujoco
+
+    from aas_plan.options.generate import generate
+    from aas_plan.sim.replay import Replay
+
+    task = libero_task("libero_90", "LIVING_ROOM_SCENE3_pick_up_the_ketchup_and_put_it_in_the_tray")
+    report = generate(task, 1, tmp_path / "demo.hdf5")
+    assert report.successes == 1, report.failures
+    with DemoFile(tmp_path / "demo.hdf5") as demos:
+        demo = demos["demo_0"]
+        truth = Segmentation.from_data(demo.attrs["segmentation"])
+        checked = verify(demo, truth, _scene(task))
+        assert [s.passed for s in checked.segments] == [True, True], checked.table()
+        assert all(g.passed for g in checked.goal)
+        # the bottle's long axis (its local y, see the model): upright at the start, level at the end
+        replay = Replay.from_demo(demo, _scene(task))
+        body = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_BODY, "ketchup_1_main")
+        ups = []
+        for state in demo.states_at([0, demo.T - 1]):
+            replay.set_state(state)
+            ups.append(abs(float(replay.data.xmat[body].reshape(3, 3)[2, 1])))
+    assert ups[0] > 0.9 and ups[1] < 0.5, ups  # upright, then lying (over 60 degrees off vertical)

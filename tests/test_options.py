@@ -261,6 +261,32 @@ def test_open_pulls_the_microwave_door_by_its_handle_then_pushes_it(
     assert report.successes == 1, report.failures
 
 
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_drawer_whose_handle_no_hand_can_take_is_dragged_open(
+    libero_task: Callable[[str, str], Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """KITCHEN_SCENE1's bottom drawer: its handle is 4.6 cm above the table and 1.6 cm off the
+    front, so no head-on hand the probe tries clears the table and no finger fits behind the bar
+    (`_handle_frame` finds none). The closed fingers press on the bar from the front and friction
+    pulls it past LIBERO's Open threshold, judged by LIBERO's own success check."""
+    from aas_plan.options import articulated
+    from aas_plan.options.generate import generate
+
+    dragged: list[int] = []
+    drag = articulated._drag
+
+    def counted(*args: Any) -> Any:
+        dragged.append(1)
+        return drag(*args)
+
+    monkeypatch.setattr(articulated, "_drag", counted)
+    task = libero_task("libero_90", "KITCHEN_SCENE1_open_the_bottom_drawer")
+    report = generate(task, 1, tmp_path / "d.hdf5")
+    assert dragged, "a head-on grasp was admitted after all"
+    assert report.successes == 1, report.failures
+
+
 def test_a_grasp_leaves_the_wrist_room_for_the_turn_to_come() -> None:
     """With the last joint at 2.13 rad of its ±2.9, the pinch at yaw 0 needs no turn; a door
     that will then turn the hand by −1.55 rad (the wrist joint up by as much) needs the pinch

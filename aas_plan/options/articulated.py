@@ -28,6 +28,8 @@ SWEEP = 6  # steps of a door's sweep round its hinge
 PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
 LEANS = (0.0, 0.26, -0.26, 0.52, -0.52)  # how far (rad) a pushing hand may lean off the vertical
 PITCHES = (0.0, 0.35, 0.7)  # how far (rad) a hand taking a handle head-on may tip down over it
+DRAG_TILT = 0.5  # a hand dragging a handle it cannot take leans out this much (rad) off the vertical
+DRAG_PRESS = 0.04  # and is sent this far (m) below the handle's top: pressed on it, friction pulls
 PUSH_CLEARANCE = 0.005  # the arm keeps this far from all but the moving part while it pushes (m)
 
 
@@ -66,12 +68,15 @@ def _facing(out: np.ndarray, pitch: float = 0.0) -> list[np.ndarray]:
     return frames
 
 
-def _handle_frame(w: World, joint: int, out: np.ndarray, centre: np.ndarray, travel: float) -> np.ndarray:
+def _handle_frame(
+    w: World, joint: int, out: np.ndarray, centre: np.ndarray, travel: float
+) -> np.ndarray | None:
     """How to take a drawer's handle: head-on or tipped down over it (a low drawer by the
     table), the first frame with which the model lets the open hand come in to the handle and
     pull it out ``travel`` touching neither the table nor any fixture but the handle (a thing
     in the way is nudged aside); nearest the hand's own frame first (a wrist turned far round
-    does not always come to the frame it was sent to)."""
+    does not always come to the frame it was sent to). None where the model admits none (a
+    handle just above the table: every head-on hand meets the table)."""
     arm, m = w.arm, w.model
     part = subtree(m, int(m.jnt_bodyid[joint]))
     movable = {b for name in w.scene.objects for b in w.bodies(name)}
@@ -98,7 +103,7 @@ def _handle_frame(w: World, joint: int, out: np.ndarray, centre: np.ndarray, tra
                 is not None
             ):
                 return frame
-    return tried[0]
+    return None
 
 
 def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
@@ -117,6 +122,9 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
     travel = abs(goal - q)
     if opening:
         facing = _handle_frame(w, joint, out, centre, travel)  # fingers above and below the handle
+        if facing is None:
+            yield from _drag(w, out, pts, travel)
+            return
         yield from rise_to(w.arm, centre[2] + 0.05, arm.yaw, OPEN)
         yield from move(arm, centre - facing[:, 2] * 0.10, facing, OPEN, tol=0.012)
         yield from move(arm, centre, facing, OPEN, tol=0.005, max_step=0.03)
@@ -140,6 +148,32 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         yield from move(arm, start, frame, CLOSE, tol=0.008, max_step=0.04)
         yield from move(arm, end, frame, CLOSE, tol=0.006, max_step=0.04)
         yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), frame, CLOSE, tol=0.015)
+
+
+def _drag(w: World, out: np.ndarray, handle: np.ndarray, travel: float) -> Iterator[Action]:
+    """Open a drawer no grasp of whose handle the model admits by friction: the closed fingers
+    come in from the front over the handle, the hand leaning out (`DRAG_TILT`, its palm clear of
+    the cabinet's face), press down on it (`DRAG_PRESS` below its top: OSC pushes that hard)
+    and pull it out ``travel`` (a little more), then rise."""
+    arm = w.arm
+    along = np.cross([0.0, 0.0, 1.0], out)
+    tilt = axis_rotation(along / np.linalg.norm(along), DRAG_TILT)
+    frame = tilt @ top_down(float(np.arctan2(along[1], along[0])))
+    if float(frame[:, 2] @ out) > 0:  # lean the palm out, the fingers toward the face
+        frame = tilt.T @ tilt.T @ frame
+    top = float(handle[:, 2].max())
+    over = np.array([*((handle.min(0) + handle.max(0)) / 2)[:2], top + 0.025])
+    front = over + out * 0.12
+    yield from rise_to(arm, front[2] + 0.1, frame, CLOSE)
+    yield from move(arm, front + np.array([0.0, 0.0, 0.1]), frame, CLOSE, tol=0.012)
+    yield from move(arm, front, frame, CLOSE, tol=0.01)
+    yield from move(arm, over, frame, CLOSE, tol=0.006, max_step=0.02)
+    pressed = np.array([*over[:2], top - DRAG_PRESS])
+    yield from move(arm, pressed, frame, CLOSE, tol=0.004, max_step=0.02)
+    yield from move(
+        arm, pressed + out * (travel + 0.02), frame, CLOSE, tol=0.006, max_step=0.02, max_steps=80
+    )
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.06]), frame, CLOSE, tol=0.015)
 
 
 def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) -> np.ndarray:

@@ -32,6 +32,13 @@ def top_down(yaw: float) -> np.ndarray:
     return np.array([[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]])
 
 
+def level(angle: float) -> np.ndarray:
+    """The grip site's frame with its approach (z) axis level at ``angle`` in the table plane,
+    the fingers closing (x) level across it and its y axis up: a side pinch."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[-s, 0.0, c], [c, 0.0, s], [0.0, 1.0, 0.0]])
+
+
 Orientation = float | np.ndarray  # a yaw (pointing down) or a full rotation matrix
 
 

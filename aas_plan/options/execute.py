@@ -217,6 +217,7 @@ def execute(
             if remaining
             else [(f, v, False) for f, v in runner.effects(step)] + goal
         )
+        w.then = tuple((s.op, *s.args) for s in remaining)
         run = runner.run(step, limit, after)
         episode.options.append(run)
         here = w.problem.at_state(w.observe(), runner.static)

@@ -116,6 +116,43 @@ def height_map(
     return HeightMap(xs, ys, heights, owned)
 
 
+def floor_map(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    ignore: Collection[int],
+    level: float,
+    step: float = 0.004,
+) -> HeightMap:
+    """What a thing let down from height ``level`` would come down on, under whatever is above
+    it (a shelf's layer, the microwave's cavity, a drawer under the handles above it): rays down
+    from ``level``, and where ``level`` lies inside a solid (a drawer's wall) the top of that."""
+    xs = np.arange(lo[0], hi[0] + step / 2, step)
+    ys = np.arange(lo[1], hi[1] + step / 2, step)
+    heights = np.full((len(xs), len(ys)), -np.inf)
+    down, up = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
+    below, above = np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32)
+    with rays(model, ignore):
+        for i, x in enumerate(xs):
+            for j, y in enumerate(ys):
+                start = np.array([x, y, level])
+                dist = mujoco.mj_ray(model, data, start, down, _GROUP0, 1, -1, below)
+                if dist < 0:
+                    continue
+                rise = mujoco.mj_ray(model, data, start, up, _GROUP0, 1, -1, above)
+                inside = rise >= 0 and _within(model, data, int(above[0]), start)
+                heights[i, j] = level + rise if inside else level - dist
+    return HeightMap(xs, ys, heights, np.zeros_like(heights, dtype=bool))
+
+
+def _within(model: mujoco.MjModel, data: mujoco.MjData, geom: int, point: np.ndarray) -> bool:
+    """Whether ``point`` lies inside the geom's bounding box in its own frame (exact for boxes)."""
+    aabb = model.geom_aabb[geom]
+    local = data.geom_xmat[geom].reshape(3, 3).T @ (point - data.geom_xpos[geom]) - aabb[:3]
+    return bool(np.all(np.abs(local) <= aabb[3:]))
+
+
 @contextmanager
 def rays(model: mujoco.MjModel, ignore: Collection[int]) -> Iterator[None]:
     """For a while, let `mujoco.mj_ray` (group 0 only) see every colliding geom — it skips
@@ -139,10 +176,12 @@ def bite(
     frame: np.ndarray,
     half_open: float,
     ignore: Collection[int],
+    pads: Sequence[float] = PAD_HEIGHTS,
 ) -> float:
     """How much of ``geoms`` the fingers would close on at a grasp (grip site ``pos``, ``frame``
     with its x axis the closing direction): rays cast from each open finger's face toward the
-    other, at heights across the pads, must each meet the object first; the least the two rays
+    other, at heights across the pads (``pads``, back from the site along the approach), must
+    each meet the object first; the least the two rays
     leave between them (m; 0 where any ray meets air or something else). A height map sees only
     tops: under a bowl's wide lip there is nothing to pinch."""
     closing, approach = frame[:, 0], frame[:, 2]
@@ -150,7 +189,7 @@ def bite(
     hit = np.zeros(1, dtype=np.int32)
     least = np.inf
     with rays(model, ignore):
-        for up in PAD_HEIGHTS:
+        for up in pads:
             level = pos - approach * up
             reached = []
             for side in (1.0, -1.0):

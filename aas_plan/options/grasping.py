@@ -43,12 +43,15 @@ CHECKED = 12  # grasp candidates checked on the model, best first, before the be
 TILT_CHECKED = 8  # and of those, leaning at each tilt
 MIN_BITE = 0.001  # the fingers must close on at least this much of the object at their pads (m)
 ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything on the way to a grasp (m)
+OVERHANG = 0.04  # under an overhang (an open drawer), the object is looked at from this far above it (m)
 
 
 #: How a pinch may lean off the vertical when straight down is blocked (a bowl by a cabinet):
 #: rotations about the grip frame's own y or x (closing) axis, the least first.
 TILTS = tuple(
-    axis_rotation(np.eye(3)[axis], angle) for angle in (0.26, -0.26, 0.52, -0.52) for axis in (1, 0)
+    axis_rotation(np.eye(3)[axis], angle)
+    for angle in (0.26, -0.26, 0.52, -0.52, 0.79, -0.79)
+    for axis in (1, 0)
 )
 
 
@@ -123,10 +126,14 @@ def pinch(
     arm, m, d = w.arm, w.model, w.data
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
-    hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004)
-    found = grasp_candidates(
-        hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, openings=openings, clearance=clearance
-    )
+    found: list[Grasp] = []
+    for top in (2.5, hi[2] + OVERHANG):  # and where nothing shows from above, from under what overhangs
+        hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004, top=top)
+        found = grasp_candidates(
+            hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, openings=openings, clearance=clearance
+        )
+        if found:
+            break
     if body is not None:
         found = [g for g in found if not w.tried(body, g)] or found
     if not found:

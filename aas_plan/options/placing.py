@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from aas_plan.options.control import top_down
-from aas_plan.options.geometry import HeightMap, height_map
+from aas_plan.options.geometry import HeightMap, floor_map, height_map
 from aas_plan.options.world import World
 from aas_plan.sim.replay import ON_Z_ABOVE
 
@@ -34,6 +34,10 @@ STEP = 0.03  # poses checked on the way down, this far apart (m)
 WRIST_ROOM = 0.15  # a turn must leave the last joint this far inside its range (rad)
 SIDE_ROOM = 0.03  # a side approach starts this far clear of the region and the object (m)
 ROOFED = 0.5  # a region is under a roof where more of its box than this lies under something
+LIFTS = (0.0, 0.03, 0.06)  # a side way in runs this far (m) above the release, then down (a lip)
+BAND = 0.01  # an object's outline is taken in bands this high (m) to see what each comes down on
+TIPPED = 0.002  # a part above the foot landing this much (m) before the foot tilts the object
+TILT_COST = 1.0  # score of a spot where the object would rest tilted (worse than any other)
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,7 @@ class Placement:
     """A release pose: the object's origin spot (xy), the wrist turn from now, the grip site's
     position and yaw at release, the surface under the object there, the score (lower is
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
-    direction the object comes in along (None: straight down)."""
+    direction the object comes in along (None: straight down) and how far above the release."""
 
     spot: np.ndarray
     turn: float
@@ -50,14 +54,17 @@ class Placement:
     support: float
     score: float
     side: np.ndarray | None = None
+    lift: float = 0.0
 
     def way_in(self, travel: float, room: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
-        or down outside the region (``room`` out along ``side``) and then in."""
+        or down outside the region (``room`` out along ``side``), in ``lift`` above the release
+        and down to it."""
         if self.side is None:
             return [np.array([*self.grip[:2], travel]), self.grip]
-        outside = self.grip - self.side * room
-        return [np.array([*outside[:2], travel]), outside, self.grip]
+        high = self.grip + np.array([0.0, 0.0, self.lift])
+        outside = high - self.side * room
+        return [np.array([*outside[:2], travel]), outside, high] + ([self.grip] if self.lift > 0 else [])
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -83,16 +90,36 @@ def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
     return np.concatenate([hull, grid[inside]])
 
 
-def base(pts: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """What an object will stand on: points under its lowest centimetre, around its origin (xy)."""
-    out: np.ndarray = _fill(pts[pts[:, 2] < pts[:, 2].min() + 0.01, :2]) - origin[:2]
+def base(pts: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What of an object can come down on something: its outline (xy, around its origin) in
+    bands ``BAND`` high from its lowest point up, each point with its band's height over that
+    point. A bowl's rim is wider than its foot and a wall under the rim holds it up as well."""
+    low = float(pts[:, 2].min())
+    outline, over = [], []
+    for k in range(int(np.ptp(pts[:, 2]) / BAND) + 1):
+        band = pts[(pts[:, 2] >= low + k * BAND) & (pts[:, 2] < low + (k + 1) * BAND)]
+        if len(band):
+            xy = _fill(band[:, :2]) - origin[:2]
+            outline.append(xy)
+            over.append(np.full(len(xy), float(band[:, 2].min()) - low))
+    return np.concatenate(outline), np.concatenate(over)
+
+
+def support_under(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
+    """For each spot of the origin, the height the object's lowest point comes to rest at, let
+    down straight with ``foot`` (`base`, already turned) there."""
+    xy, over = foot
+    under = hmap.at((spots[:, None, :] + xy[None]).reshape(-1, 2)).reshape(len(spots), len(xy))
+    out: np.ndarray = (under - over[None]).max(1)
     return out
 
 
-def support_under(hmap: HeightMap, foot: np.ndarray, spots: np.ndarray) -> np.ndarray:
-    """For each spot of the origin, the highest surface under the footprint ``foot`` there."""
-    under = hmap.at((spots[:, None, :] + foot[None]).reshape(-1, 2)).reshape(len(spots), len(foot))
-    out: np.ndarray = under.max(1)
+def tipped(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
+    """For each spot, whether a part above the object's foot would come down on something first
+    (a rim on a wall): the object would rest tilted there."""
+    xy, over = foot
+    level = (xy[over == 0.0], over[over == 0.0])
+    out: np.ndarray = support_under(hmap, foot, spots) > support_under(hmap, level, spots) + TIPPED
     return out
 
 
@@ -149,10 +176,20 @@ def _holds_there(w: World, obj: str, target: str, origin: np.ndarray) -> bool:
     return margin is not None and margin > INSIDE
 
 
+def stands_in(w: World, obj: str, target: str) -> bool:
+    """Whether some spot of ``target`` holds ``obj`` by LIBERO's test standing as it stands now
+    (`candidates`). True for a target that is not a container region, whose test leaves the
+    height alone."""
+    if not w.is_region(target) or ("container", target) not in w.problem.init:
+        return True
+    return bool(candidates(w, obj, target))
+
+
 def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -> list[Placement]:
     """Every spot × wrist turn where the object would rest inside the target by LIBERO's test,
-    lowest support first (among equals the centre, or, when the object takes more than half the
-    region, an end of it nearest where it comes from: room is left for another)."""
+    lowest support first, a spot where it would rest tilted last (among equals the centre, or,
+    when the object takes more than half the region, an end of it nearest where it comes from:
+    room is left for another). Under a roof, ways in from the side at each of ``LIFTS``."""
     arm, d = w.arm, w.data
     grip, yaw = arm.pos, arm.yaw
     pts = w.points(obj)
@@ -165,14 +202,13 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     ignore = arm.bodies | w.bodies(obj)
     if hmap is None:
         hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
-    # under a roof (a shelf, the microwave) the rays from above meet the roof: look from inside
+    # under a roof (a shelf, the microwave) the rays from above meet the roof: what the object
+    # comes down on there is read from inside the container
     roof = _region_top(w, target)
-    if roof is not None and not _roofed(hmap, box, roof):
-        roof = None  # open above (walls round it do not make a roof)
     inner = None
-    if roof is not None:  # from the box's middle height: the roof's slab may reach below its top
+    if roof is not None and _roofed(hmap, box, roof):  # walls round it do not make a roof
         middle = float(w.data.site_xpos[w.site(target)][2])
-        inner = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore, top=middle)
+        inner = floor_map(w.model, d, box[0] - reach, box[1] + reach, ignore, middle)
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -180,10 +216,12 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     w.replay.set_state(w.state())
     for turn in _turns(w):
         rot = _rot_z(float(turn))
-        support = support_under(hmap, foot @ rot.T, where)
-        below = support if inner is None else support_under(inner, foot @ rot.T, where)
-        for c, z, z_in in zip(where, support, below, strict=True):
-            covered = roof is not None and np.isfinite(z_in)
+        turned = (foot[0] @ rot.T, foot[1])
+        support = support_under(hmap, turned, where)
+        below = support if inner is None else support_under(inner, turned, where)
+        tilts = tipped(hmap if inner is None else inner, turned, where)
+        for c, z, z_in, tilt in zip(where, support, below, tilts, strict=True):
+            covered = inner is not None and bool(np.isfinite(z_in))
             rest_z = z_in if covered else z
             rest = np.array([*c, rest_z + above_bottom])
             if not np.isfinite(rest_z) or not _holds_there(w, obj, target, rest):
@@ -191,11 +229,20 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
             spread = float(np.linalg.norm(c - box.mean(0)))
             came = float(np.linalg.norm(c - origin[:2]))
             score = rest_z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
+            score += TILT_COST * tilt  # where it would rest tilted only when nowhere else will do
             grip_xy = c - rot @ offset[:2]
             release = np.array([*grip_xy, rest_z + DROP - hang])
-            for side in _sides(w, c) if covered else [None]:
+            ways = [(side, lift) for side in _sides(w, c) for lift in LIFTS] if covered else [(None, 0.0)]
+            for side, lift in ways:
                 place = Placement(
-                    c, float(turn), release, yaw + float(turn), float(rest_z), float(score), side
+                    c,
+                    float(turn),
+                    release,
+                    yaw + float(turn),
+                    float(rest_z),
+                    float(score),
+                    side,
+                    lift,
                 )
                 out.append(place)
     out.sort(key=lambda p: p.score)
@@ -263,7 +310,11 @@ def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     if not found:
         raise ValueError(f"no spot of {target} holds {obj} by LIBERO's test")
     out = room(w, obj, target)
-    clear = next((p for p in found[:CHECKED] if clear_way(w, obj, p, travel, out)), None)
+    # the first CHECKED spots and turns, each with all its ways in
+    firsts = {(p.spot.tobytes(), p.turn): None for p in found}
+    kept = set(list(firsts)[:CHECKED])
+    checked = [p for p in found if (p.spot.tobytes(), p.turn) in kept]
+    clear = next((p for p in checked if clear_way(w, obj, p, travel, out)), None)
     if clear is not None:
         return clear
     if found[0].side is not None:  # in along the side under a roof is no gamble worth taking

@@ -9,13 +9,14 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from aas_plan.options import placing
+from aas_plan.options import placing, side
 from aas_plan.options.articulated import close_unit, open_unit, turn_off, turn_on
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to
+from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to, top_down
 from aas_plan.options.geometry import CLEARANCE, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
 from aas_plan.options.placing import DROP
 from aas_plan.options.pushing import push
+from aas_plan.options.side import side_pinch
 from aas_plan.options.world import World
 
 Policy = Callable[..., Iterator[Action]]
@@ -38,6 +39,9 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
         # a posture far from the reset one (a failed reach for something that fell) can leave OSC
         # unable to come down again: back toward the reset posture first
         yield from move(arm, w.home, arm.yaw, OPEN, tol=0.03, max_steps=30)
+    if _must_lie(w, obj):
+        yield from _lay_down_pick(w, obj)
+        return
     center = np.array(w.data.xipos[w.body(obj)])
     for attempt in range(2):
         # a retry turns the wrist the other way round: what stopped it may be the arm itself
@@ -55,6 +59,32 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
     while lifted < MAX_LIFT and (w.holds(("on", obj, place)) or w.holds(("in", obj, place))):
         lifted += 0.05
         yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.05]), arm.yaw, CLOSE, tol=0.02)
+
+
+def _must_lie(w: World, obj: str) -> bool:
+    """Whether the next step puts ``obj`` into a container it cannot stand in (`placing.stands_in`)."""
+    if not w.then:
+        return False
+    op, *args = w.then[0]
+    return op in ("place_in", "place_on") and args[:1] == [obj] and not placing.stands_in(w, obj, args[1])
+
+
+def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
+    """Take a standing thing with a level side pinch, lift it, then turn the hand down about its
+    closing axis: the thing lies under the hand, as the place to come wants it. Stopped on the
+    way in, the hand backs out level (the pick's β then fails, and recovery tries again)."""
+    arm = w.arm
+    closed = yield from side_pinch(w, obj)
+    if not closed:
+        back = arm.pos - arm.mat[:, 2] * side.BACK
+        yield from move(arm, back, arm.mat, OPEN, tol=0.02)
+        return
+    w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
+    lifted = arm.pos + np.array([0.0, 0.0, LIFT])
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, side.CLEAR]), arm.mat, CLOSE, tol=0.015)
+    # on up with the same closing axis, the approach turning from level to down
+    yield from move(arm, lifted, top_down(arm.yaw), CLOSE, tol=0.02)
+    w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
 
 
 def _place(w: World, obj: str, target: str) -> Iterator[Action]:
@@ -90,11 +120,13 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     short_by = float(np.linalg.norm(arm.pos - above))
     if short_by > MISSED:  # never set it down somewhere else
         raise ValueError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
-    if place.side is not None:  # under a roof: down outside it, then in along the side
+    if place.side is not None:  # under a roof: down outside it, in along the side, down to the release
         yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
-        yield from move(arm, way[2], yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
+        for point in way[2:]:
+            yield from move(arm, point, yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
         yield from hold(arm, arm.pos, yaw, OPEN, 6)
-        yield from move(arm, way[1], yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
+        for point in reversed(way[1:-1]):  # out the way it came
+            yield from move(arm, point, yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
         yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
         return
     # the object may have tilted in the fingers on the way: if, as it hangs now, it would come down

@@ -44,6 +44,9 @@ class World:
         #: Where each grasped object's origin sat from the grip site when the fingers closed on
         #: it, resting as it lay: a held object swings, a placement should aim as if it did not.
         self.held_offset: dict[str, np.ndarray] = {}
+        #: the steps after the running one (operator and arguments), for a policy that looks
+        #: ahead: a pick of a bottle that the next step must lay down
+        self.then: tuple[tuple[str, ...], ...] = ()
         self.hand_geoms = {
             int(g)
             for g in range(model.ngeom)

@@ -1,0 +1,136 @@
+"""Side pinches: the hand level, coming in along the table, its fingers closing level across a
+standing thing (a bottle) at some height. Used where the thing must end up lying down (LIBERO's
+In tests a tray's or a drawer's box, height included, and a standing bottle's origin is above
+it): after the lift the hand turns down about its closing axis and the thing lies under it.
+Candidates are approach directions round the object times grip heights, kept where the fingers
+would close on it (rays across the pads) and the model lets the arm come in level to them."""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass
+
+import numpy as np
+
+from aas_plan.options.control import CLOSE, OPEN, Action, hold, level, move, rise_to, set_opening
+from aas_plan.options.geometry import HALF_OPEN, HAND_ABOVE_SITE, bite, geom_points
+from aas_plan.options.grasping import APPROACH, ARM_CLEARANCE, MIN_BITE
+from aas_plan.options.world import World
+
+DIRECTIONS = 16  # approach directions tried round the object, those away from the arm's base first
+HEIGHTS = (0.55, 0.7, 0.4)  # grip heights tried, as a share of the object's height above its foot
+PADS = (-0.003, 0.003)  # where the pads must meet the object, back from the grip site (a thin handle)
+FRONT = 0.015  # the part the hand meets first: this deep (m) along its approach
+BAND = 0.02  # the object's extent across the fingers is read within this much (m) of the grip height
+MARGIN = 0.012  # each finger stands this much (m) off the part it closes on, on the way in
+BACK = 0.10  # the hand comes in level from this far (m) back along its approach
+CHECKED = 48  # candidates checked on the model, best first (each is a few IK solves)
+IN_STEP = 0.03  # requested step (m) coming in level to the grasp
+CLEAR = 0.04  # lift this much (m) before turning the hand down: a long thing swings through below
+REACHED = 0.012  # the hand stopped this far (m) short of the grasp: something is in the way
+
+
+@dataclass(frozen=True)
+class SidePinch:
+    """A level pinch: grip-site position, the frame (`control.level`), each finger's opening."""
+
+    pos: np.ndarray
+    frame: np.ndarray
+    half_open: float
+
+    @property
+    def start(self) -> np.ndarray:
+        """Where the hand starts coming in level: ``BACK`` back along the approach."""
+        out: np.ndarray = self.pos - self.frame[:, 2] * BACK
+        return out
+
+
+def _section(w: World, geoms: np.ndarray, z: float) -> np.ndarray:
+    """Points spanning the object within ``BAND`` of height ``z``: of each geom that reaches
+    there, its vertices in the band (a mesh) or all its corners (a box standing through it)."""
+    out = []
+    for g in geoms:
+        pts = geom_points(w.model, w.data, [g])
+        if pts[:, 2].max() < z - BAND or pts[:, 2].min() > z + BAND:
+            continue
+        inside = pts[np.abs(pts[:, 2] - z) < BAND]
+        out.append(inside if len(inside) >= 3 else pts)
+    return np.concatenate(out) if out else geom_points(w.model, w.data, geoms)
+
+
+def candidates(w: World, obj: str) -> list[SidePinch]:
+    """Level pinches of ``obj`` whose fingers would close on it: approach directions nearest
+    pointing away from the arm's base first, at each of ``HEIGHTS``."""
+    pts, geoms = w.points(obj), w.geoms(obj)
+    lo, hi = pts.min(0), pts.max(0)
+    away = float(np.arctan2(*((lo[:2] + hi[:2]) / 2 - w.arm.base_xy)[::-1]))
+    turns = np.arange(DIRECTIONS) * 2 * np.pi / DIRECTIONS
+    turns = turns[np.argsort(np.abs((turns + np.pi) % (2 * np.pi) - np.pi))]
+    out = []
+    for share in HEIGHTS:
+        z = lo[2] + share * (hi[2] - lo[2])
+        band = _section(w, geoms, z)
+        centre = (band.min(0) + band.max(0)) / 2
+        for turn in turns:
+            frame = level(away + float(turn))
+            closing, approach = frame[:2, 0], frame[:2, 2]
+            along = band[:, :2] @ approach
+            # across the middle of it, or across what the hand meets first (a handle)
+            near = band[along < along.min() + FRONT]
+            across_near = (near[:, :2].min(0) + near[:, :2].max(0)) / 2 @ closing
+            front_xy = closing * across_near + approach * (along.min() + PADS[1] + 0.001)
+            for part, pos_xy in ((band, centre[:2]), (near, front_xy)):
+                half = float(np.ptp(part[:, :2] @ closing)) / 2 + MARGIN
+                if half > HALF_OPEN:
+                    continue
+                pos = np.array([*pos_xy, z])
+                if bite(w.model, w.data, geoms, pos, frame, half, w.arm.bodies, PADS) >= MIN_BITE:
+                    out.append(SidePinch(pos, frame, half))
+    return out
+
+
+def reachable(w: World, pinch: SidePinch, travel: float) -> bool:
+    """On the model: the arm gets level above the start at height ``travel``, down to it and in
+    to the grasp with the fingers open as the pinch has them, nothing of the robot touching
+    anything on the way (the arm's links with ``ARM_CLEARANCE`` to spare)."""
+    probe = w.probe_now()
+    above = np.array([*pinch.start[:2], travel])
+    first = w.solve(above, pinch.frame)
+    if first is None:
+        return False
+    links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    if probe.touches(first, pinch.half_open, clearance=ARM_CLEARANCE, geoms=links):
+        return False
+    way = [(pinch.start, pinch.frame), (pinch.pos, pinch.frame)]
+    found = probe.free_path(way, first, pinch.half_open, step=0.02, links=(links, ARM_CLEARANCE))
+    return found is not None
+
+
+def side_pinch(w: World, obj: str) -> Generator[Action, None, bool]:
+    """Over whatever lies on the way, turn the hand level above the start of the best side
+    pinch the model admits, come down to it, in to the object, and close. False when the hand
+    was stopped on the way in (the fingers did not close then); ValueError where the model
+    admits none."""
+    arm = w.arm
+    hi = float(w.points(obj)[:, 2].max())
+    travel = hi + APPROACH + HAND_ABOVE_SITE
+    found = candidates(w, obj)
+    chosen = next((p for p in found[:CHECKED] if reachable(w, p, travel)), None)
+    if chosen is None:
+        tried = min(len(found), CHECKED)
+        raise ValueError(f"no side pinch of {obj} is clear by the model ({tried} of {len(found)} checked)")
+    start, frame = chosen.start, chosen.frame
+    highest = w.highest_between(arm.pos[:2], start[:2], 0.1, arm.bodies, step=0.008)
+    over = max(travel, highest + 0.1 if highest is not None else travel)
+    yield from rise_to(arm, over, arm.yaw, OPEN)
+    yield from move(arm, np.array([*start[:2], over]), frame, OPEN, tol=0.015, max_steps=80)
+    yield from move(arm, start, frame, OPEN, tol=0.006, settle=True)
+    grip = OPEN
+    if chosen.half_open < HALF_OPEN - 0.001:
+        yield from set_opening(arm, chosen.half_open, start, frame)
+        grip = 0.0  # keep that opening on the way in
+    yield from move(arm, chosen.pos, frame, grip, tol=0.005, max_step=IN_STEP)
+    if float(np.linalg.norm(arm.pos - chosen.pos)) > REACHED:
+        return False
+    yield from hold(arm, chosen.pos, frame, CLOSE, 8)
+    return True
