@@ -157,10 +157,10 @@ def _drag(w: World, out: np.ndarray, handle: np.ndarray, travel: float) -> Itera
     and pull it out ``travel`` (a little more), then rise."""
     arm = w.arm
     along = np.cross([0.0, 0.0, 1.0], out)
-    tilt = axis_rotation(along / np.linalg.norm(along), DRAG_TILT)
-    frame = tilt @ top_down(float(np.arctan2(along[1], along[0])))
-    if float(frame[:, 2] @ out) > 0:  # lean the palm out, the fingers toward the face
-        frame = tilt.T @ tilt.T @ frame
+    down = top_down(float(np.arctan2(along[1], along[0])))
+    # of the two leans about the handle's length, the one with the palm out, the fingers toward the face
+    leans = [axis_rotation(along / np.linalg.norm(along), a) @ down for a in (DRAG_TILT, -DRAG_TILT)]
+    frame = min(leans, key=lambda f: float(f[:, 2] @ out))
     top = float(handle[:, 2].max())
     over = np.array([*((handle.min(0) + handle.max(0)) / 2)[:2], top + 0.025])
     front = over + out * 0.12

@@ -181,9 +181,9 @@ def bite(
     """How much of ``geoms`` the fingers would close on at a grasp (grip site ``pos``, ``frame``
     with its x axis the closing direction): rays cast from each open finger's face toward the
     other, at heights across the pads (``pads``, back from the site along the approach), must
-    each meet the object first; the least the two rays
-    leave between them (m; 0 where any ray meets air or something else). A height map sees only
-    tops: under a bowl's wide lip there is nothing to pinch."""
+    each meet the object first; the least the two rays leave between them (m; 0 where any ray
+    meets air or something else). A height map sees only tops: under a bowl's wide lip there is
+    nothing to pinch."""
     closing, approach = frame[:, 0], frame[:, 2]
     owned = set(int(g) for g in geoms)
     hit = np.zeros(1, dtype=np.int32)

@@ -114,12 +114,20 @@ def support_under(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: n
     return out
 
 
-def tipped(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
+def tipped(
+    hmap: HeightMap,
+    foot: tuple[np.ndarray, np.ndarray],
+    spots: np.ndarray,
+    rest: np.ndarray | None = None,
+) -> np.ndarray:
     """For each spot, whether a part above the object's foot would come down on something first
-    (a rim on a wall): the object would rest tilted there."""
+    (a rim on a wall): the object would rest tilted there. ``rest``: `support_under` for the
+    whole ``foot`` on ``hmap``, where the caller has it already."""
     xy, over = foot
     level = (xy[over == 0.0], over[over == 0.0])
-    out: np.ndarray = support_under(hmap, foot, spots) > support_under(hmap, level, spots) + TIPPED
+    if rest is None:
+        rest = support_under(hmap, foot, spots)
+    out: np.ndarray = rest > support_under(hmap, level, spots) + TIPPED
     return out
 
 
@@ -219,7 +227,7 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         turned = (foot[0] @ rot.T, foot[1])
         support = support_under(hmap, turned, where)
         below = support if inner is None else support_under(inner, turned, where)
-        tilts = tipped(hmap if inner is None else inner, turned, where)
+        tilts = tipped(hmap if inner is None else inner, turned, where, below)
         for c, z, z_in, tilt in zip(where, support, below, tilts, strict=True):
             covered = inner is not None and bool(np.isfinite(z_in))
             rest_z = z_in if covered else z
