@@ -12,7 +12,7 @@ where the hand clears the rim.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -28,12 +28,14 @@ TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vert
 TURN_COST = 0.01  # score per radian of wrist turn (a turn is taken only where it helps)
 GRID = 5  # spots per side of a region's box
 INSIDE = 0.004  # LIBERO's In/On must hold with this much to spare (m) where the object rests
-CHECKED = 10  # candidates checked on the model, best first
+CHECKED = 40  # candidates checked on the model, best first
 CLEARANCE = 0.003  # the hand and the object keep this far from everything on the way down (m)
 STEP = 0.03  # poses checked on the way down, this far apart (m)
 WRIST_ROOM = 0.15  # a turn must leave the last joint this far inside its range (rad)
 SIDE_ROOM = 0.03  # a side approach starts this far clear of the region and the object (m)
-ROOFED = 0.5  # a region is under a roof where more of its box than this lies under something
+ROOFED = 0.1  # a region is under a roof where more of its box than this lies under something
+COVERED = 0.01  # a cell is under a roof where seen from above it is this much (m) over its floor
+COVER_COST = 0.05  # score per share of the object's outline under a roof (in along the side)
 LIFTS = (0.0, 0.03, 0.06)  # a side way in runs this far (m) above the release, then down (a lip)
 BAND = 0.01  # an object's outline is taken in bands this high (m) to see what each comes down on
 TIPPED = 0.002  # a part above the foot landing this much (m) before the foot tilts the object
@@ -45,7 +47,8 @@ class Placement:
     """A release pose: the object's origin spot (xy), the wrist turn from now, the grip site's
     position and yaw at release, the surface under the object there, the score (lower is
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
-    direction the object comes in along (None: straight down) and how far above the release."""
+    direction the object comes in along (None: straight down), how far above the release and
+    from how far back, and whether it would rest tilted there (a rim on a wall)."""
 
     spot: np.ndarray
     turn: float
@@ -55,15 +58,17 @@ class Placement:
     score: float
     side: np.ndarray | None = None
     lift: float = 0.0
+    out: float = 0.0
+    tilted: bool = False
 
-    def way_in(self, travel: float, room: float) -> list[np.ndarray]:
+    def way_in(self, travel: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
-        or down outside the region (``room`` out along ``side``), in ``lift`` above the release
-        and down to it."""
+        or down outside the roof (``out`` back along ``side``), in ``lift`` above the release and
+        down to it."""
         if self.side is None:
             return [np.array([*self.grip[:2], travel]), self.grip]
         high = self.grip + np.array([0.0, 0.0, self.lift])
-        outside = high - self.side * room
+        outside = high - self.side * self.out
         return [np.array([*outside[:2], travel]), outside, high] + ([self.grip] if self.lift > 0 else [])
 
 
@@ -123,12 +128,16 @@ def tipped(
     """For each spot, whether a part above the object's foot would come down on something first
     (a rim on a wall): the object would rest tilted there. ``rest``: `support_under` for the
     whole ``foot`` on ``hmap``, where the caller has it already."""
-    xy, over = foot
-    level = (xy[over == 0.0], over[over == 0.0])
     if rest is None:
         rest = support_under(hmap, foot, spots)
-    out: np.ndarray = rest > support_under(hmap, level, spots) + TIPPED
+    out: np.ndarray = rest > support_under(hmap, _level(foot), spots) + TIPPED
     return out
+
+
+def _level(foot: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The lowest band of a `base` outline: the part the object stands on."""
+    xy, over = foot
+    return xy[over == 0.0], over[over == 0.0]
 
 
 def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
@@ -185,12 +194,12 @@ def _holds_there(w: World, obj: str, target: str, origin: np.ndarray) -> bool:
 
 
 def stands_in(w: World, obj: str, target: str) -> bool:
-    """Whether some spot of ``target`` holds ``obj`` by LIBERO's test standing as it stands now
-    (`candidates`). True for a target that is not a container region, whose test leaves the
+    """Whether some spot of ``target`` holds ``obj`` by LIBERO's test standing upright as it stands
+    now (`candidates`). True for a target that is not a container region, whose test leaves the
     height alone."""
     if not w.is_region(target) or ("container", target) not in w.problem.init:
         return True
-    return bool(candidates(w, obj, target))
+    return any(not p.tilted for p in candidates(w, obj, target))
 
 
 def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -> list[Placement]:
@@ -213,10 +222,14 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     # under a roof (a shelf, the microwave) the rays from above meet the roof: what the object
     # comes down on there is read from inside the container
     roof = _region_top(w, target)
-    inner = None
-    if roof is not None and _roofed(hmap, box, roof):  # walls round it do not make a roof
+    inner = hidden = None
+    if roof is not None and _above(hmap, box, roof) > 0.0:
         middle = float(w.data.site_xpos[w.site(target)][2])
         inner = floor_map(w.model, d, box[0] - reach, box[1] + reach, ignore, middle)
+        # a roof is what hides the floor from above (a wall's top is the same seen either way)
+        hidden = HeightMap(hmap.x, hmap.y, (hmap.height > inner.height + COVERED).astype(float), hmap.mine)
+        if _above(hidden, box, 0.5) <= ROOFED:  # a divider or a handle's edge is no roof
+            inner = hidden = None
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -226,18 +239,23 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         rot = _rot_z(float(turn))
         turned = (foot[0] @ rot.T, foot[1])
         support = support_under(hmap, turned, where)
+        floor = hmap if inner is None else inner
         below = support if inner is None else support_under(inner, turned, where)
-        tilts = tipped(hmap if inner is None else inner, turned, where, below)
-        for c, z, z_in, tilt in zip(where, support, below, tilts, strict=True):
-            covered = inner is not None and bool(np.isfinite(z_in))
-            rest_z = z_in if covered else z
-            rest = np.array([*c, rest_z + above_bottom])
+        flat = support_under(floor, _level(turned), where)  # where the foot alone would rest
+        tilts = below > flat + TIPPED  # a part above the foot comes down first: it rests tilted
+        shade = np.zeros(len(where)) if hidden is None else _shaded(hidden, turned[0], where)
+        for c, z_in, z_foot, tilt, share in zip(where, below, flat, tilts, shade, strict=True):
+            covered = share > 0.0 and bool(np.isfinite(z_in))
+            rest_z = z_in
+            # LIBERO's test is judged where the foot comes to: a tilted rest (ranked last) sinks so
+            rest = np.array([*c, (z_foot if tilt else rest_z) + above_bottom])
             if not np.isfinite(rest_z) or not _holds_there(w, obj, target, rest):
                 continue
             spread = float(np.linalg.norm(c - box.mean(0)))
             came = float(np.linalg.norm(c - origin[:2]))
             score = rest_z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
             score += TILT_COST * tilt  # where it would rest tilted only when nowhere else will do
+            score += COVER_COST * share  # in from the side only where straight down will not do
             grip_xy = c - rot @ offset[:2]
             release = np.array([*grip_xy, rest_z + DROP - hang])
             ways = [(side, lift) for side in _sides(w, c) for lift in LIFTS] if covered else [(None, 0.0)]
@@ -251,10 +269,38 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
                     float(score),
                     side,
                     lift,
+                    tilted=bool(tilt),
                 )
                 out.append(place)
     out.sort(key=lambda p: p.score)
+    if hidden is None:
+        return out
+    # how far back along its side each of the first spots and turns starts, out from under the roof
+    most = room(w, obj, target)
+    kept = set(list({(p.spot.tobytes(), p.turn): None for p in out})[:CHECKED])
+    return [
+        replace(p, out=_way_out(hidden, (foot[0] @ _rot_z(p.turn).T), p, most))
+        if p.side is not None and (p.spot.tobytes(), p.turn) in kept
+        else replace(p, out=most)
+        for p in out
+    ]
+
+
+def _shaded(hidden: HeightMap, outline: np.ndarray, spots: np.ndarray) -> np.ndarray:
+    """For each spot, the share of the object's outline (xy about its origin) under a roof."""
+    under = hidden.at((spots[:, None, :] + outline[None]).reshape(-1, 2)).reshape(len(spots), len(outline))
+    out: np.ndarray = (under > 0.5).mean(1)
     return out
+
+
+def _way_out(hidden: HeightMap, outline: np.ndarray, place: Placement, most: float) -> float:
+    """The shortest way back along ``place.side`` (in 1 cm steps, at most ``most``) that takes
+    the whole outline out from under the roof, and ``SIDE_ROOM`` more."""
+    assert place.side is not None
+    back = np.arange(0.0, most, 0.01)
+    starts = place.spot[None] - back[:, None] * place.side[None, :2]
+    free = np.flatnonzero(_shaded(hidden, outline, starts) == 0.0)
+    return most if not len(free) else min(most, float(back[free[0]]) + SIDE_ROOM)
 
 
 def _region_top(w: World, target: str) -> float | None:
@@ -266,12 +312,12 @@ def _region_top(w: World, target: str) -> float | None:
     return float(w.data.site_xpos[site][2] + ext[2])
 
 
-def _roofed(hmap: HeightMap, box: np.ndarray, top: float) -> bool:
-    """Whether most of a region's box lies under something higher than its top."""
+def _above(hmap: HeightMap, box: np.ndarray, top: float) -> float:
+    """The share of a region's box where the map is higher than ``top``."""
     xs = (hmap.x >= box[0][0]) & (hmap.x <= box[1][0])
     ys = (hmap.y >= box[0][1]) & (hmap.y <= box[1][1])
     inside = hmap.height[np.ix_(xs, ys)]
-    return bool(inside.size) and float(np.mean(inside > top)) > ROOFED
+    return float(np.mean(inside > top)) if inside.size else 0.0
 
 
 def _sides(w: World, spot: np.ndarray) -> list[np.ndarray]:
@@ -290,7 +336,7 @@ def room(w: World, obj: str, target: str) -> float:
     return float(np.ptp(box, axis=0).max() / 2 + np.ptp(pts[:, :2], axis=0).max() / 2 + SIDE_ROOM)
 
 
-def clear_way(w: World, obj: str, place: Placement, travel: float, room: float = 0.0) -> bool:
+def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
     """On the model: the arm reaches the release pose by `Placement.way_in` from ``travel``, and
     neither the robot nor the held object (carried as it hangs now) touches anything on the way."""
     probe = w.probe_now()
@@ -299,7 +345,7 @@ def clear_way(w: World, obj: str, place: Placement, travel: float, room: float =
     here = probe.pose(probe.q)
     probe.hold(body, *probe.relative(body, *here))
     try:
-        first, *rest = place.way_in(travel, room)
+        first, *rest = place.way_in(travel)
         start = w.solve(first, frame)
         if start is None:
             return False
@@ -317,12 +363,11 @@ def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     found = candidates(w, obj, target)
     if not found:
         raise ValueError(f"no spot of {target} holds {obj} by LIBERO's test")
-    out = room(w, obj, target)
     # the first CHECKED spots and turns, each with all its ways in
     firsts = {(p.spot.tobytes(), p.turn): None for p in found}
     kept = set(list(firsts)[:CHECKED])
     checked = [p for p in found if (p.spot.tobytes(), p.turn) in kept]
-    clear = next((p for p in checked if clear_way(w, obj, p, travel, out)), None)
+    clear = next((p for p in checked if clear_way(w, obj, p, travel)), None)
     if clear is not None:
         return clear
     if found[0].side is not None:  # in along the side under a roof is no gamble worth taking

@@ -62,11 +62,16 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
 
 
 def _must_lie(w: World, obj: str) -> bool:
-    """Whether the next step puts ``obj`` into a container it cannot stand in (`placing.stands_in`)."""
+    """Whether ``obj`` stands taller than it is wide and the next step puts it into a container it
+    cannot stand in (`placing.stands_in`): a bowl does not fit lying on its side either."""
     if not w.then:
         return False
     op, *args = w.then[0]
-    return op in ("place_in", "place_on") and args[:1] == [obj] and not placing.stands_in(w, obj, args[1])
+    if op not in ("place_in", "place_on") or args[:1] != [obj]:
+        return False
+    pts = w.points(obj)
+    tall = float(np.ptp(pts[:, 2])) > float(np.ptp(pts[:, :2], axis=0).max())
+    return tall and not placing.stands_in(w, obj, args[1])
 
 
 def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
@@ -104,7 +109,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     place = placing.choose(w, obj, target, max(grip[2], clear - hang + 0.03))
     travel = max(grip[2], place.grip[2] + 0.04, clear - hang + 0.03)
     yaw = place.yaw
-    way = place.way_in(travel, placing.room(w, obj, target))
+    way = place.way_in(travel)
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
     above = way[0]
     if arm.reach(above) > FAR_REACH:
