@@ -24,6 +24,7 @@ from aas_plan.options.grasping import RETREAT, pinch
 from aas_plan.options.world import World
 
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
+TWIST_STEPS = 45  # frames a knob's twist may take
 SWEEP = 6  # steps of a door's sweep round its hinge
 PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
 LEANS = (0.0, 0.26, -0.26, 0.52, -0.52)  # how far (rad) a pushing hand may lean off the vertical
@@ -33,12 +34,15 @@ DRAG_PRESS = 0.04  # and is sent this far (m) below the handle's top: pressed on
 PUSH_CLEARANCE = 0.005  # the arm keeps this far from all but the moving part while it pushes (m)
 
 
-def _goal_q(w: World, unit: str, joint: int, test: str) -> float:
-    """A joint value just past LIBERO's threshold for ``test`` (e.g. q < -0.14 → -0.17), in range."""
+def _goal_q(w: World, unit: str, joint: int, test: str, clip: bool = True) -> float:
+    """A joint value just past LIBERO's threshold for ``test`` (e.g. q < -0.14 → -0.17), in range
+    (unclipped: past the range's end too, for a knob that slips in the fingers as it is twisted)."""
     threshold = w.replay.thresholds(unit)[test]
     low, high = w.model.jnt_range[joint]
     past = PAST if w.model.jnt_type[joint] == 2 else PAST_ANGLE  # slide (m) or hinge (rad)
     beyond = -past if threshold.op.startswith("<") else past
+    if not clip:
+        return float(threshold.value + beyond)
     return float(np.clip(threshold.value + beyond, low + 1e-3, high - 1e-3))
 
 
@@ -293,10 +297,10 @@ def _turn(w: World, unit: str, on: bool) -> Iterator[Action]:
     arm = w.arm
     joint = w.joint(unit)
     knob = w.part_geoms(joint)
-    goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff")
+    goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff", clip=False)
     yield from pinch(w, knob, np.array(w.data.xanchor[joint]))
     twist = _yaw_change(w, joint, goal)
-    yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=0.01, max_steps=30)
+    yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=0.01, max_steps=TWIST_STEPS)
     yield from hold(arm, arm.pos, arm.yaw, OPEN, 5)
     yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, OPEN, tol=0.02)
 

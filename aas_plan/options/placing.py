@@ -39,6 +39,7 @@ COVER_COST = 0.05  # score per share of the object's outline under a roof (in al
 LIFTS = (0.0, 0.03, 0.06)  # a side way in runs this far (m) above the release, then down (a lip)
 BAND = 0.01  # an object's outline is taken in bands this high (m) to see what each comes down on
 TIPPED = 0.002  # a part above the foot landing this much (m) before the foot tilts the object
+NUDGE = 0.02  # a held object that turned in the fingers is shifted at most this far (m) to fit
 TILT_COST = 1.0  # score of a spot where the object would rest tilted (worse than any other)
 
 
@@ -117,6 +118,19 @@ def support_under(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: n
     under = hmap.at((spots[:, None, :] + xy[None]).reshape(-1, 2)).reshape(len(spots), len(xy))
     out: np.ndarray = (under - over[None]).max(1)
     return out
+
+
+def nudge(
+    hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spot: np.ndarray, support: float
+) -> np.ndarray | None:
+    """The least xy shift of ``spot`` (within ``NUDGE``, in 4 mm steps) at which ``foot`` (as the
+    object hangs now) comes down no higher than ``support``: zero where it already does, None
+    where no shift within reach does (a held object turned in the fingers meets a wall)."""
+    steps = np.arange(-NUDGE, NUDGE + 1e-9, 0.004)
+    grid = np.stack(np.meshgrid(steps, steps, indexing="ij"), -1).reshape(-1, 2)
+    grid = grid[np.argsort(np.linalg.norm(grid, axis=1), kind="stable")]
+    ok = support_under(hmap, foot, spot[None] + grid) <= support + TIPPED
+    return grid[int(np.argmax(ok))] if ok.any() else None
 
 
 def tipped(
@@ -243,7 +257,7 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         below = support if inner is None else support_under(inner, turned, where)
         flat = support_under(floor, _level(turned), where)  # where the foot alone would rest
         tilts = below > flat + TIPPED  # a part above the foot comes down first: it rests tilted
-        shade = np.zeros(len(where)) if hidden is None else _shaded(hidden, turned[0], where)
+        shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
         for c, z_in, z_foot, tilt, share in zip(where, below, flat, tilts, shade, strict=True):
             covered = share > 0.0 and bool(np.isfinite(z_in))
             rest_z = z_in
@@ -279,27 +293,27 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     most = room(w, obj, target)
     kept = set(list({(p.spot.tobytes(), p.turn): None for p in out})[:CHECKED])
     return [
-        replace(p, out=_way_out(hidden, (foot[0] @ _rot_z(p.turn).T), p, most))
+        replace(p, out=way_out(hidden, (foot[0] @ _rot_z(p.turn).T), p, most))
         if p.side is not None and (p.spot.tobytes(), p.turn) in kept
         else replace(p, out=most)
         for p in out
     ]
 
 
-def _shaded(hidden: HeightMap, outline: np.ndarray, spots: np.ndarray) -> np.ndarray:
+def roofed_share(hidden: HeightMap, outline: np.ndarray, spots: np.ndarray) -> np.ndarray:
     """For each spot, the share of the object's outline (xy about its origin) under a roof."""
     under = hidden.at((spots[:, None, :] + outline[None]).reshape(-1, 2)).reshape(len(spots), len(outline))
     out: np.ndarray = (under > 0.5).mean(1)
     return out
 
 
-def _way_out(hidden: HeightMap, outline: np.ndarray, place: Placement, most: float) -> float:
+def way_out(hidden: HeightMap, outline: np.ndarray, place: Placement, most: float) -> float:
     """The shortest way back along ``place.side`` (in 1 cm steps, at most ``most``) that takes
     the whole outline out from under the roof, and ``SIDE_ROOM`` more."""
     assert place.side is not None
     back = np.arange(0.0, most, 0.01)
     starts = place.spot[None] - back[:, None] * place.side[None, :2]
-    free = np.flatnonzero(_shaded(hidden, outline, starts) == 0.0)
+    free = np.flatnonzero(roofed_share(hidden, outline, starts) == 0.0)
     return most if not len(free) else min(most, float(back[free[0]]) + SIDE_ROOM)
 
 

@@ -134,11 +134,18 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
             yield from move(arm, point, yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
         yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
         return
-    # the object may have tilted in the fingers on the way: if, as it hangs now, it would come down
-    # on something higher (a wall), lower it only to that
-    foot = placing.base(w.points(obj), np.array(d.xpos[w.body(obj)]))
+    # the object may have turned or tilted in the fingers on the way: if, as it hangs now, it would
+    # come down on something higher (a wall), shift it the least that clears that, else lower it
+    # only to that
+    origin = np.array(d.xpos[w.body(obj)])
+    foot = placing.base(w.points(obj), origin)
     hmap = height_map(m, d, place.spot - 0.15, place.spot + 0.15, [], ignore)
-    now = float(placing.support_under(hmap, foot, place.spot[None])[0])  # turned as it hangs now
+    shift = placing.nudge(hmap, foot, place.spot, place.support)
+    if shift is not None and float(np.linalg.norm(shift)) > 0.0:
+        over = np.array([*(place.spot + shift - origin[:2]), 0.0])
+        yield from move(arm, arm.pos + over, yaw, CLOSE, tol=0.004)
+    spot = place.spot + (shift if shift is not None else 0.0)
+    now = float(placing.support_under(hmap, foot, spot[None])[0])  # turned as it hangs now
     release_z = place.grip[2] + max(0.0, now - place.support)
     yield from move(arm, np.array([*arm.pos[:2], release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
     # on down until it rests on something (a tall thin thing let go above its support tips over)
