@@ -27,6 +27,7 @@ ASTRAY = 1.2  # a joint this far (rad) from the reset posture sends the arm back
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
 SIDE_STEP = 0.02  # requested step (m) moving a held thing in under a roof, and the hand back out
 MISSED = 0.03  # the carry ended this far (m) from above the place: the arm cannot get there
+NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushing on, it drags)
 
 
 def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
@@ -141,10 +142,11 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     foot = placing.base(w.points(obj), origin)
     hmap = height_map(m, d, place.spot - 0.15, place.spot + 0.15, [], ignore)
     shift = placing.nudge(hmap, foot, place.spot, place.support)
+    spot = place.spot
     if shift is not None and float(np.linalg.norm(shift)) > 0.0:
         over = np.array([*(place.spot + shift - origin[:2]), 0.0])
-        yield from move(arm, arm.pos + over, yaw, CLOSE, tol=0.004)
-    spot = place.spot + (shift if shift is not None else 0.0)
+        yield from move(arm, arm.pos + over, yaw, CLOSE, tol=0.004, max_steps=NUDGE_STEPS)
+        spot = place.spot + (np.array(d.xpos[w.body(obj)][:2]) - origin[:2])  # as far as it went
     now = float(placing.support_under(hmap, foot, spot[None])[0])  # turned as it hangs now
     release_z = place.grip[2] + max(0.0, now - place.support)
     yield from move(arm, np.array([*arm.pos[:2], release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
