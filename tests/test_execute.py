@@ -12,7 +12,9 @@ import pytest
 from aas_plan import LIBERO_SCHEMA, BDDLWarning, Plan, load_bddl, plan
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import scene_problem
-from aas_plan.options.execute import reaches
+from aas_plan.options.execute import Episode, OptionRun, reaches
+from aas_plan.options.generate import Rollout
+from aas_plan.planning.result import Step
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim import DemoFile
 from aas_plan.sim.verify import verify
@@ -203,3 +205,16 @@ def test_a_bottle_that_must_lie_in_the_tray_is_taken_from_the_side_and_laid_down
             replay.set_state(state)
             ups.append(abs(float(replay.data.xmat[body].reshape(3, 3)[2, 1])))
     assert ups[0] > 0.9 and ups[1] < 0.5, ups  # upright, then lying (over 60 degrees off vertical)
+
+
+def test_a_failed_rollout_names_the_option_that_did_not_reach_its_termination() -> None:
+    pick = Step(op="pick", args=("bowl_1", "table"), text="pick up the bowl")
+    place = Step(op="place_in", args=("bowl_1", "basket_1_contain_region"), text="put the bowl in the basket")
+    runs = [OptionRun(pick, 0, 50, True), OptionRun(place, 51, 170, False, "the arm still touches something")]
+    failed = Rollout(0, "libero:0", False, Episode(options=runs), "")
+    assert failed.reason == "place_in(bowl_1, basket_1_contain_region): the arm still touches something"
+    stopped = Rollout(0, "libero:0", False, Episode(options=runs, stopped="why it stopped"), "")
+    assert stopped.reason == "why it stopped"
+    done = Rollout(0, "libero:0", False, Episode(options=runs[:1]), "")
+    assert done.reason == "goal not reached"  # every option reached β, LIBERO's check did not pass
+    assert Rollout(0, "libero:0", True, Episode(options=runs[:1]), "").reason == ""

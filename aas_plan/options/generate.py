@@ -49,9 +49,14 @@ class Rollout:
 
     @property
     def reason(self) -> str:
-        """Why a failed rollout failed ("" for a success)."""
+        """Why a failed rollout failed ("" for a success): why execution stopped, or the last
+        option's reason where it did not reach its termination (a recovery found the goal holding
+        and nothing left to do), or that LIBERO's check failed."""
         if self.success:
             return ""
+        runs = self.episode.options
+        if not (self.episode.stopped or self.error) and runs and not runs[-1].terminated:
+            return f"{runs[-1].step}: {runs[-1].reason}"
         return self.episode.stopped or self.error or "goal not reached"
 
     def segmentation(self, demo_id: str) -> Segmentation | None:
