@@ -87,6 +87,11 @@ class HeightMap:
         return out
 
 
+def _axes(lo: np.ndarray, hi: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """The cell centres of a map over the box ``lo``–``hi`` (xy), ``step`` apart, ends included."""
+    return np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step)
+
+
 def height_map(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -99,8 +104,7 @@ def height_map(
 ) -> HeightMap:
     """Cast rays straight down over the box ``lo``–``hi`` (xy); geoms on bodies in ``ignore`` (the
     robot, a held object) are looked through. ``mine`` marks the geoms whose surface we want to know."""
-    xs = np.arange(lo[0], hi[0] + step / 2, step)
-    ys = np.arange(lo[1], hi[1] + step / 2, step)
+    xs, ys = _axes(lo, hi, step)
     heights = np.full((len(xs), len(ys)), -np.inf)
     owned = np.zeros_like(heights, dtype=bool)
     mine_set = set(int(g) for g in mine)
@@ -128,8 +132,7 @@ def floor_map(
     """What a thing let down from height ``level`` would come down on, under whatever is above
     it (a shelf's layer, the microwave's cavity, a drawer under the handles above it): rays down
     from ``level``, and where ``level`` lies inside a solid (a drawer's wall) the top of that."""
-    xs = np.arange(lo[0], hi[0] + step / 2, step)
-    ys = np.arange(lo[1], hi[1] + step / 2, step)
+    xs, ys = _axes(lo, hi, step)
     heights = np.full((len(xs), len(ys)), -np.inf)
     down, up = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
     below, above = np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32)

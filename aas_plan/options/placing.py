@@ -133,25 +133,29 @@ def nudge(
     return grid[int(np.argmax(ok))] if ok.any() else None
 
 
+def foot_rest(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
+    """For each spot, where the lowest band of a `base` outline alone (the part the object
+    stands on) would come to rest."""
+    xy, over = foot
+    return support_under(hmap, (xy[over == 0.0], over[over == 0.0]), spots)
+
+
 def tipped(
     hmap: HeightMap,
     foot: tuple[np.ndarray, np.ndarray],
     spots: np.ndarray,
     rest: np.ndarray | None = None,
+    flat: np.ndarray | None = None,
 ) -> np.ndarray:
     """For each spot, whether a part above the object's foot would come down on something first
-    (a rim on a wall): the object would rest tilted there. ``rest``: `support_under` for the
-    whole ``foot`` on ``hmap``, where the caller has it already."""
+    (a rim on a wall): the object would rest tilted there. ``rest`` and ``flat``: `support_under`
+    and `foot_rest` on ``hmap``, where the caller has them already."""
     if rest is None:
         rest = support_under(hmap, foot, spots)
-    out: np.ndarray = rest > support_under(hmap, _level(foot), spots) + TIPPED
+    if flat is None:
+        flat = foot_rest(hmap, foot, spots)
+    out: np.ndarray = rest > flat + TIPPED
     return out
-
-
-def _level(foot: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The lowest band of a `base` outline: the part the object stands on."""
-    xy, over = foot
-    return xy[over == 0.0], over[over == 0.0]
 
 
 def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
@@ -255,12 +259,11 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         support = support_under(hmap, turned, where)
         floor = hmap if inner is None else inner
         below = support if inner is None else support_under(inner, turned, where)
-        flat = support_under(floor, _level(turned), where)  # where the foot alone would rest
-        tilts = below > flat + TIPPED  # a part above the foot comes down first: it rests tilted
+        flat = foot_rest(floor, turned, where)
+        tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
-        for c, z_in, z_foot, tilt, share in zip(where, below, flat, tilts, shade, strict=True):
-            covered = share > 0.0 and bool(np.isfinite(z_in))
-            rest_z = z_in
+        for c, rest_z, z_foot, tilt, share in zip(where, below, flat, tilts, shade, strict=True):
+            covered = share > 0.0 and bool(np.isfinite(rest_z))
             # LIBERO's test is judged where the foot comes to: a tilted rest (ranked last) sinks so
             rest = np.array([*c, (z_foot if tilt else rest_z) + above_bottom])
             if not np.isfinite(rest_z) or not _holds_there(w, obj, target, rest):
@@ -290,14 +293,30 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     if hidden is None:
         return out
     # how far back along its side each of the first spots and turns starts, out from under the roof
+    # (the same for each of its lifts)
     most = room(w, obj, target)
-    kept = set(list({(p.spot.tobytes(), p.turn): None for p in out})[:CHECKED])
-    return [
-        replace(p, out=way_out(hidden, (foot[0] @ _rot_z(p.turn).T), p, most))
-        if p.side is not None and (p.spot.tobytes(), p.turn) in kept
-        else replace(p, out=most)
-        for p in out
-    ]
+    kept = _firsts(out)
+    backs: dict[tuple[bytes, float, bytes], float] = {}
+
+    def back(p: Placement) -> float:
+        if p.side is None or _key(p) not in kept:
+            return most
+        at = (*_key(p), p.side.tobytes())
+        if at not in backs:
+            backs[at] = way_out(hidden, foot[0] @ _rot_z(p.turn).T, p, most)
+        return backs[at]
+
+    return [replace(p, out=back(p)) for p in out]
+
+
+def _key(p: Placement) -> tuple[bytes, float]:
+    """A candidate's spot and turn (its ways in share them)."""
+    return p.spot.tobytes(), p.turn
+
+
+def _firsts(found: list[Placement]) -> set[tuple[bytes, float]]:
+    """The first ``CHECKED`` spots and turns of ``found``, in its order."""
+    return set(list(dict.fromkeys(_key(p) for p in found))[:CHECKED])
 
 
 def roofed_share(hidden: HeightMap, outline: np.ndarray, spots: np.ndarray) -> np.ndarray:
@@ -378,9 +397,8 @@ def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     if not found:
         raise ValueError(f"no spot of {target} holds {obj} by LIBERO's test")
     # the first CHECKED spots and turns, each with all its ways in
-    firsts = {(p.spot.tobytes(), p.turn): None for p in found}
-    kept = set(list(firsts)[:CHECKED])
-    checked = [p for p in found if (p.spot.tobytes(), p.turn) in kept]
+    kept = _firsts(found)
+    checked = [p for p in found if _key(p) in kept]
     clear = next((p for p in checked if clear_way(w, obj, p, travel)), None)
     if clear is not None:
         return clear
