@@ -149,6 +149,22 @@ def floor_map(
     return HeightMap(xs, ys, heights, np.zeros_like(heights, dtype=bool))
 
 
+def headroom(
+    model: mujoco.MjModel, data: mujoco.MjData, points: np.ndarray, ignore: Collection[int]
+) -> np.ndarray:
+    """How far (m) one can rise straight up from each world point before meeting something (a
+    shelf's or the microwave's roof); inf where nothing is above."""
+    up = np.array([0.0, 0.0, 1.0])
+    hit = np.zeros(1, dtype=np.int32)
+    out = np.full(len(points), np.inf)
+    with rays(model, ignore):
+        for k, start in enumerate(np.asarray(points, dtype=float)):
+            dist = mujoco.mj_ray(model, data, start, up, _GROUP0, 1, -1, hit)
+            if dist >= 0:
+                out[k] = dist
+    return out
+
+
 def _within(model: mujoco.MjModel, data: mujoco.MjData, geom: int, point: np.ndarray) -> bool:
     """Whether ``point`` lies inside the geom's bounding box in its own frame (exact for boxes)."""
     aabb = model.geom_aabb[geom]
@@ -282,12 +298,14 @@ def grasp_candidates(
     yaws: Sequence[float] | None = None,
     clearance: float = CLEARANCE,
     per_yaw: int = PER_YAW,
+    outward: bool = False,
 ) -> list[Grasp]:
     """Top-down pinches of the chosen geoms on ``hmap``, best first, for each finger opening in
     ``openings``: fingers descend beside the object (clear of everything, above ``floor``), close
     across something of the object at that height. Scored by depth, closeness to ``center`` (the
     object's centre of mass), closing square to its sides (when it is longer one way) and
-    closeness to ``prefer_yaw``; the best ``per_yaw`` spots (at least
+    closeness to ``prefer_yaw`` (``outward``: far from ``center`` scores instead, a handle that
+    stands out); the best ``per_yaw`` spots (at least
     ``SPREAD`` apart) of each yaw and opening. What lies under the hand and the fingers is read
     as the highest surface over each one's rectangle (`_rect_max`), so nothing thin slips between."""
     cells = np.stack(np.meshgrid(hmap.x, hmap.y, indexing="ij"), -1).reshape(-1, 2)
@@ -329,7 +347,8 @@ def grasp_candidates(
             # deep, near the centre of mass, square to the object's sides, little wrist turn
             square = SQUARE * skew * abs((yaw - axis + np.pi / 4) % (np.pi / 2) - np.pi / 4)
             # (and open wide on the way down: a narrower opening is for where a wide one misses)
-            quality = 10 * np.minimum(depth, 0.025) - off - square - 0.01 * turn + half_open
+            centred = off if outward else -off
+            quality = 10 * np.minimum(depth, 0.025) + centred - square - 0.01 * turn + half_open
             score = np.where(ok, quality, -np.inf)
             taken: list[np.ndarray] = []
             for i in np.argsort(-score):

@@ -117,12 +117,14 @@ def pinch(
     clearance: float = CLEARANCE,
     then: float = 0.0,
     body: int | None = None,
+    outward: bool = False,
 ) -> Generator[Action, None, bool]:
     """Approach from above, descend and close the fingers on ``geoms`` (a grasp planned on the
     current height map, ``clearance`` kept round the fingers, the wrist left room to turn the
     yaw on by ``then``). With the ``body`` the geoms belong to, a grasp already tried on it (in
     its own frame: it may have moved since) is not tried again. False when the fingers were
-    stopped on the way down (they did not close then)."""
+    stopped on the way down (they did not close then). ``outward``: far from ``center`` is better
+    (the hand is to stay out of where the object goes)."""
     arm, m, d = w.arm, w.model, w.data
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
@@ -130,7 +132,13 @@ def pinch(
     for top in (2.5, hi[2] + OVERHANG):  # and where nothing shows from above, from under what overhangs
         hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004, top=top)
         found = grasp_candidates(
-            hmap, center, lo[2] - 0.005, prefer_yaw=arm.yaw, openings=openings, clearance=clearance
+            hmap,
+            center,
+            lo[2] - 0.005,
+            prefer_yaw=arm.yaw,
+            openings=openings,
+            clearance=clearance,
+            outward=outward,
         )
         if found:
             break

@@ -19,7 +19,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from aas_plan.options.control import top_down
-from aas_plan.options.geometry import HeightMap, floor_map, height_map
+from aas_plan.options.geometry import HeightMap, floor_map, headroom, height_map
 from aas_plan.options.world import World
 from aas_plan.sim.replay import ON_Z_ABOVE
 
@@ -27,6 +27,7 @@ DROP = 0.012  # release a carried object this far above its support
 TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vertical)
 TURN_COST = 0.01  # score per radian of wrist turn (a turn is taken only where it helps)
 GRID = 5  # spots per side of a region's box
+ROOF_GRID = 13  # and of a roofed one's, out to its edges
 INSIDE = 0.004  # LIBERO's In/On must hold with this much to spare (m) where the object rests
 CHECKED = 40  # candidates checked on the model, best first
 CLEARANCE = 0.003  # the hand and the object keep this far from everything on the way down (m)
@@ -49,7 +50,8 @@ class Placement:
     position and yaw at release, the surface under the object there, the score (lower is
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
     direction the object comes in along (None: straight down), how far above the release and
-    from how far back, and whether it would rest tilted there (a rim on a wall)."""
+    from how far back, whether it would rest tilted there (a rim on a wall), and whether the
+    spot is one of those out to a roofed region's edges (`spots`), tried after the others."""
 
     spot: np.ndarray
     turn: float
@@ -61,6 +63,7 @@ class Placement:
     lift: float = 0.0
     out: float = 0.0
     tilted: bool = False
+    edge: bool = False
 
     def way_in(self, travel: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
@@ -158,10 +161,11 @@ def tipped(
     return out
 
 
-def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
+def spots(w: World, target: str, obj: str, edges: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Candidate xy for the held object's origin on or in ``target``, and the target's xy box:
     an object's or fixture's origin (LIBERO's On wants the origins within 3 cm), or a grid over a
-    region's box, kept off its edges by half the object."""
+    region's box, kept off its edges by half the object (with ``edges``, a finer grid out to
+    them: under a roof the object may go in only as far as keeps the hand outside)."""
     if not w.is_region(target):
         c = np.array(w.data.xpos[w.body(target)][:2])
         return c[None], np.array([c - 0.01, c + 0.01])
@@ -169,8 +173,8 @@ def spots(w: World, target: str, obj: str) -> tuple[np.ndarray, np.ndarray]:
     c = np.array(w.data.site_xpos[site])
     ext = np.abs(w.data.site_xmat[site].reshape(3, 3) @ w.model.site_size[site])
     obj_ext = np.ptp(w.points(obj)[:, :2], axis=0) / 2
-    room = np.maximum(ext[:2] - np.minimum(obj_ext, ext[:2]) * 0.5 - 0.01, 0.0)
-    axes = (np.linspace(-r, r, GRID) for r in room)
+    room = np.maximum(ext[:2] - (INSIDE if edges else np.minimum(obj_ext, ext[:2]) * 0.5 + 0.01), 0.0)
+    axes = (np.linspace(-r, r, ROOF_GRID if edges else GRID) for r in room)
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
     return grid + c[:2], np.array([c[:2] - ext[:2], c[:2] + ext[:2]])
 
@@ -237,17 +241,10 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     ignore = arm.bodies | w.bodies(obj)
     if hmap is None:
         hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
-    # under a roof (a shelf, the microwave) the rays from above meet the roof: what the object
-    # comes down on there is read from inside the container
-    roof = _region_top(w, target)
-    inner = hidden = None
-    if roof is not None and _above(hmap, box, roof) > 0.0:
-        middle = float(w.data.site_xpos[w.site(target)][2])
-        inner = floor_map(w.model, d, box[0] - reach, box[1] + reach, ignore, middle)
-        # a roof is what hides the floor from above (a wall's top is the same seen either way)
-        hidden = HeightMap(hmap.x, hmap.y, (hmap.height > inner.height + COVERED).astype(float), hmap.mine)
-        if _above(hidden, box, 0.5) <= ROOFED:  # a divider or a handle's edge is no roof
-            inner = hidden = None
+    inner, hidden = _roof(w, target, box, reach, hmap, ignore) or (None, None)
+    plain = len(where)  # spots past these are out to the edges, tried after them
+    if hidden is not None:  # the object may go in only as far as keeps the hand out
+        where = np.concatenate([where, spots(w, target, obj, edges=True)[0]])
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -262,7 +259,8 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         flat = foot_rest(floor, turned, where)
         tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
-        for c, rest_z, z_foot, tilt, share in zip(where, below, flat, tilts, shade, strict=True):
+        rows = zip(where, below, flat, tilts, shade, strict=True)
+        for k, (c, rest_z, z_foot, tilt, share) in enumerate(rows):
             covered = share > 0.0 and bool(np.isfinite(rest_z))
             # LIBERO's test is judged where the foot comes to: a tilted rest (ranked last) sinks so
             rest = np.array([*c, (z_foot if tilt else rest_z) + above_bottom])
@@ -287,9 +285,10 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
                     side,
                     lift,
                     tilted=bool(tilt),
+                    edge=k >= plain,
                 )
                 out.append(place)
-    out.sort(key=lambda p: p.score)
+    out.sort(key=lambda p: (p.edge, p.score))
     if hidden is None:
         return out
     # how far back along its side each of the first spots and turns starts, out from under the roof
@@ -309,14 +308,54 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     return [replace(p, out=back(p)) for p in out]
 
 
+def _roof(
+    w: World, target: str, box: np.ndarray, reach: np.ndarray, hmap: HeightMap, ignore: set[int]
+) -> tuple[HeightMap, HeightMap] | None:
+    """Under a roof (a shelf, the microwave) the rays from above meet the roof: what the object
+    comes down on there is read from inside the container (the floor map), and a cell is covered
+    where the roof hides that floor from above (a wall's top is the same seen either way). None
+    where the region is not a container or too little of its box is covered (a divider, a
+    handle's edge)."""
+    top = _region_top(w, target)
+    if top is None or _above(hmap, box, top) <= 0.0:
+        return None
+    middle = float(w.data.site_xpos[w.site(target)][2])
+    step = float(hmap.x[1] - hmap.x[0])
+    inner = floor_map(w.model, w.data, box[0] - reach, box[1] + reach, ignore, middle, step=step)
+    hidden = HeightMap(hmap.x, hmap.y, (hmap.height > inner.height + COVERED).astype(float), hmap.mine)
+    return (inner, hidden) if _above(hidden, box, 0.5) > ROOFED else None
+
+
+def room_under_roof(w: World, obj: str, target: str) -> float | None:
+    """The least height (m) between the floor and the roof over the covered part of a region's
+    box; None where nothing roofs it (`_roof`). A hand pointing down over ``obj`` needs more."""
+    _, box = spots(w, target, obj)
+    ignore = w.arm.bodies | w.bodies(obj)
+    reach = np.zeros(2)
+    hmap = height_map(w.model, w.data, box[0], box[1], [], ignore, step=0.01)
+    found = _roof(w, target, box, reach, hmap, ignore)
+    if found is None:
+        return None
+    inner, hidden = found
+    cells = np.argwhere((hidden.height > 0.5) & np.isfinite(inner.height))
+    if not len(cells):
+        return None
+    floor = np.array([[inner.x[i], inner.y[j], inner.height[i, j] + 0.002] for i, j in cells])
+    return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002
+
+
 def _key(p: Placement) -> tuple[bytes, float]:
     """A candidate's spot and turn (its ways in share them)."""
     return p.spot.tobytes(), p.turn
 
 
 def _firsts(found: list[Placement]) -> set[tuple[bytes, float]]:
-    """The first ``CHECKED`` spots and turns of ``found``, in its order."""
-    return set(list(dict.fromkeys(_key(p) for p in found))[:CHECKED])
+    """The first ``CHECKED`` spots and turns of ``found``, in its order, and as many of those out
+    to a roofed region's edges."""
+    out: set[tuple[bytes, float]] = set()
+    for edge in (False, True):
+        out |= set(list(dict.fromkeys(_key(p) for p in found if p.edge == edge))[:CHECKED])
+    return out
 
 
 def roofed_share(hidden: HeightMap, outline: np.ndarray, spots: np.ndarray) -> np.ndarray:

@@ -28,6 +28,9 @@ FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the
 SIDE_STEP = 0.02  # requested step (m) moving a held thing in under a roof, and the hand back out
 MISSED = 0.03  # the carry ended this far (m) from above the place: the arm cannot get there
 NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushing on, it drags)
+SHORT = 0.002  # a thing carried in under a roof this far (m) short of its spot is moved on in
+UPRIGHT = 0.1  # a held thing tilted less than this (rad) hangs upright
+TOP_DOWN_STACK = 0.10  # a hand pointing down takes this much (m) over what it holds (fingers, hand)
 
 
 def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
@@ -44,10 +47,17 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
         yield from _lay_down_pick(w, obj)
         return
     center = np.array(w.data.xipos[w.body(obj)])
+    outward = _hand_stays_out(w, obj)
     for attempt in range(2):
         # a retry turns the wrist the other way round: what stopped it may be the arm itself
         closed = yield from pinch(
-            w, w.geoms(obj), center, flip=attempt > 0, clearance=CLEARANCE * (1 + attempt), body=w.body(obj)
+            w,
+            w.geoms(obj),
+            center,
+            flip=attempt > 0,
+            clearance=CLEARANCE * (1 + attempt),
+            body=w.body(obj),
+            outward=outward,
         )
         if closed:
             w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
@@ -73,6 +83,19 @@ def _must_lie(w: World, obj: str) -> bool:
     pts = w.points(obj)
     tall = float(np.ptp(pts[:, 2])) > float(np.ptp(pts[:, :2], axis=0).max())
     return tall and not placing.stands_in(w, obj, args[1])
+
+
+def _hand_stays_out(w: World, obj: str) -> bool:
+    """Whether the next step puts ``obj`` under a roof too low for a hand pointing down over it
+    (the microwave's cavity, a shelf's layer): the hand must stay outside, so the pick takes it
+    where it stands out furthest from its centre (a mug's handle, a pan's)."""
+    if not w.then:
+        return False
+    op, *args = w.then[0]
+    if op not in ("place_in", "place_on") or args[:1] != [obj]:
+        return False
+    room = placing.room_under_roof(w, obj, args[1])
+    return room is not None and room < float(np.ptp(w.points(obj)[:, 2])) + TOP_DOWN_STACK
 
 
 def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
@@ -130,6 +153,14 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
         for point in way[2:]:
             yield from move(arm, point, yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
+        # a thing hanging upright from a handle comes in short of where it was planned: on in
+        # after it (one that hangs tilted rights itself when let go, and its origin moves)
+        short = float((place.spot - np.array(d.xpos[w.body(obj)][:2])) @ place.side[:2])
+        upright = float(d.xmat[w.body(obj)][8]) > np.cos(UPRIGHT)
+        if short > SHORT and upright:
+            ahead = place.side * min(short + SHORT, placing.NUDGE)
+            on_in = arm.pos + ahead
+            yield from move(arm, on_in, yaw, CLOSE, tol=0.004, max_step=SIDE_STEP, max_steps=NUDGE_STEPS)
         yield from hold(arm, arm.pos, yaw, OPEN, 6)
         for point in reversed(way[1:-1]):  # out the way it came
             yield from move(arm, point, yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
