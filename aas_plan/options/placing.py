@@ -81,10 +81,13 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
-    """Points every ``step`` over the convex hull of ``points`` (xy): a mesh's few vertices would
-    let a rim pass between them, and a box turned off the axes covers only part of its xy box."""
+def _fill(points: np.ndarray, step: float = 0.008, anchor: np.ndarray | None = None) -> np.ndarray:
+    """Points every ``step`` over the convex hull of ``points`` (xy), on a grid through ``anchor``
+    (default: the points' lowest corner): a mesh's few vertices would let a rim pass between
+    them, and a box turned off the axes covers only part of its xy box."""
     lo, hi = points.min(0), points.max(0)
+    if anchor is not None:  # the grid through the anchor, from its last line at or below lo
+        lo = anchor + np.floor((lo - anchor) / step) * step
     xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
     grid = np.stack(np.meshgrid(np.minimum(xs, hi[0]), np.minimum(ys, hi[1]), indexing="ij"), -1).reshape(
         -1, 2
@@ -104,14 +107,19 @@ def base(pts: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bands ``BAND`` high from its lowest point up, each point with its band's height over that
     point. A bowl's rim is wider than its foot and a wall under the rim holds it up as well."""
     low = float(pts[:, 2].min())
+    anchor = pts[:, :2].min(0)  # one grid for every band, so a point a lower band has is not kept twice
     outline, over = [], []
     for k in range(int(np.ptp(pts[:, 2]) / BAND) + 1):
         band = pts[(pts[:, 2] >= low + k * BAND) & (pts[:, 2] < low + (k + 1) * BAND)]
         if len(band):
-            xy = _fill(band[:, :2]) - origin[:2]
+            xy = _fill(band[:, :2], anchor=anchor) - origin[:2]
             outline.append(xy)
             over.append(np.full(len(xy), float(band[:, 2].min()) - low))
-    return np.concatenate(outline), np.concatenate(over)
+    xy, height = np.concatenate(outline), np.concatenate(over)
+    # each point once, at its lowest band (the one it comes down on first: the bands are in order)
+    _, first = np.unique(np.round(xy, 6), axis=0, return_index=True)
+    first.sort()
+    return xy[first], height[first]
 
 
 def support_under(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
@@ -248,6 +256,11 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
+    # among equals the centre, or, crowded, an end of it nearest where the object comes from
+    spread = np.linalg.norm(where - box.mean(0), axis=1)
+    came = np.linalg.norm(where - origin[:2], axis=1)
+    place_cost = 0.1 * came - 0.3 * spread if crowded else 0.3 * spread
+    first_side = [_sides(w, c)[0] for c in where] if hidden is not None else [None] * len(where)
     out = []
     w.replay.set_state(w.state())
     for turn in _turns(w):
@@ -259,53 +272,49 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         flat = foot_rest(floor, turned, where)
         tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
-        rows = zip(where, below, flat, tilts, shade, strict=True)
-        for k, (c, rest_z, z_foot, tilt, share) in enumerate(rows):
+        rows = zip(where, below, flat, tilts, shade, place_cost, strict=True)
+        for k, (c, rest_z, z_foot, tilt, share, cost) in enumerate(rows):
             covered = share > 0.0 and bool(np.isfinite(rest_z))
             # LIBERO's test is judged where the foot comes to: a tilted rest (ranked last) sinks so
             rest = np.array([*c, (z_foot if tilt else rest_z) + above_bottom])
             if not np.isfinite(rest_z) or not _holds_there(w, obj, target, rest):
                 continue
-            spread = float(np.linalg.norm(c - box.mean(0)))
-            came = float(np.linalg.norm(c - origin[:2]))
-            score = rest_z + (0.1 * came - 0.3 * spread if crowded else 0.3 * spread) + TURN_COST * abs(turn)
+            score = rest_z + cost + TURN_COST * abs(turn)
             score += TILT_COST * tilt  # where it would rest tilted only when nowhere else will do
             score += COVER_COST * share  # in from the side only where straight down will not do
             grip_xy = c - rot @ offset[:2]
             release = np.array([*grip_xy, rest_z + DROP - hang])
-            ways = [(side, lift) for side in _sides(w, c) for lift in LIFTS] if covered else [(None, 0.0)]
-            for side, lift in ways:
-                place = Placement(
-                    c,
-                    float(turn),
-                    release,
-                    yaw + float(turn),
-                    float(rest_z),
-                    float(score),
-                    side,
-                    lift,
-                    tilted=bool(tilt),
-                    edge=k >= plain,
-                )
-                out.append(place)
+            # covered: in along the first side for now (every side and lift for the first few, below)
+            side = first_side[k] if covered else None
+            place = Placement(
+                c,
+                float(turn),
+                release,
+                yaw + float(turn),
+                float(rest_z),
+                float(score),
+                side,
+                tilted=bool(tilt),
+                edge=k >= plain,
+            )
+            out.append(place)
     out.sort(key=lambda p: (p.edge, p.score))
     if hidden is None:
         return out
-    # how far back along its side each of the first spots and turns starts, out from under the roof
-    # (the same for each of its lifts)
+    # the first spots and turns under the roof, each by every side and lift, starting as far back
+    # along its side as takes it out from under the roof (the same for each lift)
     most = room(w, obj, target)
     kept = _firsts(out)
-    backs: dict[tuple[bytes, float, bytes], float] = {}
-
-    def back(p: Placement) -> float:
+    ways: list[Placement] = []
+    for p in out:
         if p.side is None or _key(p) not in kept:
-            return most
-        at = (*_key(p), p.side.tobytes())
-        if at not in backs:
-            backs[at] = way_out(hidden, foot[0] @ _rot_z(p.turn).T, p, most)
-        return backs[at]
-
-    return [replace(p, out=back(p)) for p in out]
+            ways.append(replace(p, out=most) if p.side is not None else p)
+            continue
+        outline = foot[0] @ _rot_z(p.turn).T
+        for side in _sides(w, p.spot):
+            back = way_out(hidden, outline, replace(p, side=side), most)
+            ways.extend(replace(p, side=side, lift=lift, out=back) for lift in LIFTS)
+    return ways
 
 
 def _roof(
@@ -428,6 +437,24 @@ def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
         probe.release()
 
 
+def release_clear(w: World, obj: str, place: Placement) -> bool:
+    """Whether the hand and the held object (as it hangs now) are clear of everything at the
+    release pose: where they are does not depend on the arm's posture, so a roof over the spot
+    shows here at once, whichever way in (False only where the model is sure)."""
+    probe = w.probe_now()
+    body = w.body(obj)
+    here = probe.pose(probe.q)
+    probe.hold(body, *probe.relative(body, *here))
+    try:
+        end = w.solve(place.grip, top_down(place.yaw))
+        if end is None:
+            return True  # not found from here: the way in decides
+        rigid = np.concatenate([np.array(sorted(w.hand_geoms), dtype=int), w.geoms(obj)])
+        return not probe.touches(end, ignore=w.bodies(obj), clearance=CLEARANCE, geoms=rigid)
+    finally:
+        probe.release()
+
+
 def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     """The best candidate whose way in the model admits (where none does, the best by the height
     map from above); ValueError where the object would rest inside the target nowhere, or only
@@ -438,7 +465,14 @@ def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     # the first CHECKED spots and turns, each with all its ways in
     kept = _firsts(found)
     checked = [p for p in found if _key(p) in kept]
-    clear = next((p for p in checked if clear_way(w, obj, p, travel)), None)
+    ends: dict[tuple[bytes, float], bool] = {}  # the release pose alone, once per spot and turn
+
+    def admitted(p: Placement) -> bool:
+        if _key(p) not in ends:
+            ends[_key(p)] = release_clear(w, obj, p)
+        return ends[_key(p)] and clear_way(w, obj, p, travel)
+
+    clear = next((p for p in checked if admitted(p)), None)
     if clear is not None:
         return clear
     if found[0].side is not None:  # in along the side under a roof is no gamble worth taking
