@@ -252,7 +252,7 @@ def plan_grasp(
     return found[0]
 
 
-def _rect_max(
+def rect_max(
     hmap: HeightMap, yaw: float, half_u: float, half_v: float
 ) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
     """The highest surface over a rectangle turned to ``yaw`` (half-extents ``half_u`` along the
@@ -307,7 +307,7 @@ def grasp_candidates(
     closeness to ``prefer_yaw`` (``outward``: far from ``center`` scores instead, a handle that
     stands out); the best ``per_yaw`` spots (at least
     ``SPREAD`` apart) of each yaw and opening. What lies under the hand and the fingers is read
-    as the highest surface over each one's rectangle (`_rect_max`), so nothing thin slips between."""
+    as the highest surface over each one's rectangle (`rect_max`), so nothing thin slips between."""
     cells = np.stack(np.meshgrid(hmap.x, hmap.y, indexing="ij"), -1).reshape(-1, 2)
     own = hmap.mine.reshape(-1)
     if not own.any():
@@ -318,8 +318,8 @@ def grasp_candidates(
     found: list[Grasp] = []
     for yaw in yaws if yaws is not None else np.arange(12) * np.pi / 12:
         d = np.array([np.cos(yaw), np.sin(yaw)])
-        _, hand_max = _rect_max(hmap, float(yaw), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
-        _, pad_max = _rect_max(hmap, float(yaw), FINGER_DEPTH / 2 + clearance, FINGER_WIDTH + clearance)
+        _, hand_max = rect_max(hmap, float(yaw), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
+        _, pad_max = rect_max(hmap, float(yaw), FINGER_DEPTH / 2 + clearance, FINGER_WIDTH + clearance)
         hand_top = hand_max(candidates)
         turn = abs((yaw - prefer_yaw + np.pi / 2) % np.pi - np.pi / 2)
         for half_open in openings:

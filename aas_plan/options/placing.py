@@ -18,8 +18,17 @@ import mujoco
 import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
-from aas_plan.options.control import top_down
-from aas_plan.options.geometry import HeightMap, floor_map, headroom, height_map
+from aas_plan.options.control import Orientation, as_matrix, axis_rotation, top_down
+from aas_plan.options.geometry import (
+    HAND_ABOVE_SITE,
+    HAND_HALF_LENGTH,
+    HAND_HALF_WIDTH,
+    HeightMap,
+    floor_map,
+    headroom,
+    height_map,
+    rect_max,
+)
 from aas_plan.options.world import World
 from aas_plan.sim.replay import ON_Z_ABOVE
 
@@ -42,6 +51,8 @@ BAND = 0.01  # an object's outline is taken in bands this high (m) to see what e
 TIPPED = 0.002  # a part above the foot landing this much (m) before the foot tilts the object
 NUDGE = 0.02  # a held object that turned in the fingers is shifted at most this far (m) to fit
 TILT_COST = 1.0  # score of a spot where the object would rest tilted (worse than any other)
+LEAN_MIN, LEAN_MAX = 0.05, 0.5  # a held thing this far (rad) off upright is set upright by leaning
+HAND_COST = 0.5  # and under a roof, of one where the hand over it would meet something (the roof)
 
 
 @dataclass(frozen=True)
@@ -50,8 +61,9 @@ class Placement:
     position and yaw at release, the surface under the object there, the score (lower is
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
     direction the object comes in along (None: straight down), how far above the release and
-    from how far back, whether it would rest tilted there (a rim on a wall), and whether the
-    spot is one of those out to a roofed region's edges (`spots`), tried after the others."""
+    from how far back, whether it would rest tilted there (a rim on a wall), whether the spot is
+    one of those out to a roofed region's edges (`spots`), tried after the others, and how far the
+    hand leans about its closing axis to set upright a thing that hangs tilted in the fingers."""
 
     spot: np.ndarray
     turn: float
@@ -64,6 +76,13 @@ class Placement:
     out: float = 0.0
     tilted: bool = False
     edge: bool = False
+    lean: float = 0.0
+
+    @property
+    def orientation(self) -> Orientation:
+        """The grip site's orientation at release: pointing down at ``yaw``, turned ``lean``
+        (rad) about the closing axis where that brings a held thing that hangs tilted upright."""
+        return self.yaw if self.lean == 0.0 else top_down(self.yaw) @ axis_rotation(np.eye(3)[0], self.lean)
 
     def way_in(self, travel: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
@@ -251,8 +270,19 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
     inner, hidden = _roof(w, target, box, reach, hmap, ignore) or (None, None)
     plain = len(where)  # spots past these are out to the edges, tried after them
+    lean = 0.0
     if hidden is not None:  # the object may go in only as far as keeps the hand out
         where = np.concatenate([where, spots(w, target, obj, edges=True)[0]])
+        # a thing hanging tilted (a mug from its handle) reaches in short: the hand leans to set it
+        # upright, and it is judged as it will then hang
+        lean = upright_lean(arm.mat, np.array(d.xmat[w.body(obj)]).reshape(3, 3)[:, 2])
+        if lean != 0.0:
+            turn_to = arm.mat @ axis_rotation(np.eye(3)[0], lean) @ arm.mat.T
+            pts = grip + (pts - grip) @ turn_to.T
+            origin = grip + turn_to @ (origin - grip)
+            foot = base(pts, origin)
+            hang = pts[:, 2].min() - grip[2]
+            above_bottom = origin[2] - pts[:, 2].min()
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -272,7 +302,13 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         flat = foot_rest(floor, turned, where)
         tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
-        rows = zip(where, below, flat, tilts, shade, place_cost, strict=True)
+        if hidden is not None:  # under a roof a hand over something higher than its underside cannot go
+            _, hand_top = rect_max(hmap, yaw + float(turn), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
+            grip_xys = where - offset[:2] @ rot.T
+            blocked = hand_top(grip_xys) > below + DROP - hang + HAND_ABOVE_SITE
+        else:
+            blocked = np.zeros(len(where), dtype=bool)
+        rows = zip(where, below, flat, tilts, shade, place_cost + HAND_COST * blocked, strict=True)
         for k, (c, rest_z, z_foot, tilt, share, cost) in enumerate(rows):
             covered = share > 0.0 and bool(np.isfinite(rest_z))
             # LIBERO's test is judged where the foot comes to: a tilted rest (ranked last) sinks so
@@ -296,6 +332,7 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
                 side,
                 tilted=bool(tilt),
                 edge=k >= plain,
+                lean=lean,
             )
             out.append(place)
     out.sort(key=lambda p: (p.edge, p.score))
@@ -351,6 +388,16 @@ def room_under_roof(w: World, obj: str, target: str) -> float | None:
         return None
     floor = np.array([[inner.x[i], inner.y[j], inner.height[i, j] + 0.002] for i, j in cells])
     return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002
+
+
+def upright_lean(hand: np.ndarray, axis: np.ndarray) -> float:
+    """The turn (rad) about the hand's closing axis that brings a held thing's ``axis`` (its up,
+    in the world) upright: 0 where it hangs within ``LEAN_MIN`` of upright, or where it hangs
+    more than ``LEAN_MAX`` off (a thing that far over is not set right by leaning)."""
+    v = hand.T @ axis  # in the hand's frame, whose z points down
+    angle = float(-np.pi / 2 - np.arctan2(v[2], v[1]))
+    angle = (angle + np.pi) % (2 * np.pi) - np.pi
+    return angle if LEAN_MIN < abs(angle) < LEAN_MAX else 0.0
 
 
 def _key(p: Placement) -> tuple[bytes, float]:
@@ -422,7 +469,7 @@ def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
     neither the robot nor the held object (carried as it hangs now) touches anything on the way."""
     probe = w.probe_now()
     body = w.body(obj)
-    frame = top_down(place.yaw)
+    frame = as_matrix(place.orientation)
     here = probe.pose(probe.q)
     probe.hold(body, *probe.relative(body, *here))
     try:
@@ -446,7 +493,7 @@ def release_clear(w: World, obj: str, place: Placement) -> bool:
     here = probe.pose(probe.q)
     probe.hold(body, *probe.relative(body, *here))
     try:
-        end = w.solve(place.grip, top_down(place.yaw))
+        end = w.solve(place.grip, as_matrix(place.orientation))
         if end is None:
             return True  # not found from here: the way in decides
         rigid = np.concatenate([np.array(sorted(w.hand_geoms), dtype=int), w.geoms(obj)])

@@ -132,7 +132,7 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     clear = max((t for t in tops if t is not None), default=grip[2])
     place = placing.choose(w, obj, target, max(grip[2], clear - hang + 0.03))
     travel = max(grip[2], place.grip[2] + 0.04, clear - hang + 0.03)
-    yaw = place.yaw
+    yaw = place.orientation
     way = place.way_in(travel)
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
     above = way[0]
