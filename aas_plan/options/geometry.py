@@ -92,6 +92,29 @@ def _axes(lo: np.ndarray, hi: np.ndarray, step: float) -> tuple[np.ndarray, np.n
     return np.arange(lo[0], hi[0] + step / 2, step), np.arange(lo[1], hi[1] + step / 2, step)
 
 
+def _cast(
+    model: mujoco.MjModel, data: mujoco.MjData, starts: np.ndarray, direction: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`mujoco.mj_ray` (group 0) from each of ``starts`` (n, 3) along ``direction``: the distance
+    to the first geom met (-1 where none is) and that geom; inside `rays`, which sets what counts."""
+    dist = np.full(len(starts), -1.0)
+    geom = np.full(len(starts), -1, dtype=int)
+    hit = np.zeros(1, dtype=np.int32)
+    way = np.asarray(direction, dtype=float)
+    for k, start in enumerate(np.asarray(starts, dtype=float)):
+        dist[k] = mujoco.mj_ray(model, data, start, way, _GROUP0, 1, -1, hit)
+        geom[k] = int(hit[0])
+    return dist, geom
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray, step: float, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The cell centres of a map over ``lo``–``hi`` (`_axes`) and a start point at height ``z`` over
+    each, in row order (n, 3)."""
+    xs, ys = _axes(lo, hi, step)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return xs, ys, np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1)
+
+
 def height_map(
     model: mujoco.MjModel,
     data: mujoco.MjData,
@@ -104,19 +127,12 @@ def height_map(
 ) -> HeightMap:
     """Cast rays straight down over the box ``lo``–``hi`` (xy); geoms on bodies in ``ignore`` (the
     robot, a held object) are looked through. ``mine`` marks the geoms whose surface we want to know."""
-    xs, ys = _axes(lo, hi, step)
-    heights = np.full((len(xs), len(ys)), -np.inf)
-    owned = np.zeros_like(heights, dtype=bool)
-    mine_set = set(int(g) for g in mine)
-    down = np.array([0.0, 0.0, -1.0])
-    hit = np.zeros(1, dtype=np.int32)
+    xs, ys, starts = _grid(lo, hi, step, top)
     with rays(model, ignore):
-        for i, x in enumerate(xs):
-            for j, y in enumerate(ys):
-                dist = mujoco.mj_ray(model, data, np.array([x, y, top]), down, _GROUP0, 1, -1, hit)
-                if dist >= 0:
-                    heights[i, j] = top - dist
-                    owned[i, j] = int(hit[0]) in mine_set
+        dist, geom = _cast(model, data, starts, np.array([0.0, 0.0, -1.0]))
+    hit = dist >= 0
+    heights = np.where(hit, top - dist, -np.inf).reshape(len(xs), len(ys))
+    owned = (hit & np.isin(geom, [int(g) for g in mine])).reshape(len(xs), len(ys))
     return HeightMap(xs, ys, heights, owned)
 
 
@@ -132,20 +148,16 @@ def floor_map(
     """What a thing let down from height ``level`` would come down on, under whatever is above
     it (a shelf's layer, the microwave's cavity, a drawer under the handles above it): rays down
     from ``level``, and where ``level`` lies inside a solid (a drawer's wall) the top of that."""
-    xs, ys = _axes(lo, hi, step)
-    heights = np.full((len(xs), len(ys)), -np.inf)
-    down, up = np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.0, 1.0])
-    below, above = np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32)
+    xs, ys, starts = _grid(lo, hi, step, level)
     with rays(model, ignore):
-        for i, x in enumerate(xs):
-            for j, y in enumerate(ys):
-                start = np.array([x, y, level])
-                dist = mujoco.mj_ray(model, data, start, down, _GROUP0, 1, -1, below)
-                if dist < 0:
-                    continue
-                rise = mujoco.mj_ray(model, data, start, up, _GROUP0, 1, -1, above)
-                inside = rise >= 0 and _within(model, data, int(above[0]), start)
-                heights[i, j] = level + rise if inside else level - dist
+        down, _ = _cast(model, data, starts, np.array([0.0, 0.0, -1.0]))
+        rise, above = _cast(model, data, starts, np.array([0.0, 0.0, 1.0]))
+    inside = np.array(
+        [r >= 0 and _within(model, data, int(g), p) for r, g, p in zip(rise, above, starts, strict=True)],
+        dtype=bool,
+    )
+    heights = np.where(inside, level + rise, level - down)
+    heights = np.where(down >= 0, heights, -np.inf).reshape(len(xs), len(ys))
     return HeightMap(xs, ys, heights, np.zeros_like(heights, dtype=bool))
 
 
@@ -154,14 +166,10 @@ def headroom(
 ) -> np.ndarray:
     """How far (m) one can rise straight up from each world point before meeting something (a
     shelf's or the microwave's roof); inf where nothing is above."""
-    up = np.array([0.0, 0.0, 1.0])
-    hit = np.zeros(1, dtype=np.int32)
-    out = np.full(len(points), np.inf)
     with rays(model, ignore):
-        for k, start in enumerate(np.asarray(points, dtype=float)):
-            dist = mujoco.mj_ray(model, data, start, up, _GROUP0, 1, -1, hit)
-            if dist >= 0:
-                out[k] = dist
+        starts = np.asarray(points, dtype=float).reshape(-1, 3)
+        dist, _ = _cast(model, data, starts, np.array([0.0, 0.0, 1.0]))
+    out: np.ndarray = np.where(dist >= 0, dist, np.inf)
     return out
 
 
