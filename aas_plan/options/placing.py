@@ -100,13 +100,10 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _fill(points: np.ndarray, step: float = 0.008, anchor: np.ndarray | None = None) -> np.ndarray:
-    """Points every ``step`` over the convex hull of ``points`` (xy), on a grid through ``anchor``
-    (default: the points' lowest corner): a mesh's few vertices would let a rim pass between
-    them, and a box turned off the axes covers only part of its xy box."""
+def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
+    """Points every ``step`` over the convex hull of ``points`` (xy): a mesh's few vertices would
+    let a rim pass between them, and a box turned off the axes covers only part of its xy box."""
     lo, hi = points.min(0), points.max(0)
-    if anchor is not None:  # the grid through the anchor, from its last line at or below lo
-        lo = anchor + np.floor((lo - anchor) / step) * step
     xs, ys = np.arange(lo[0], hi[0] + step, step), np.arange(lo[1], hi[1] + step, step)
     grid = np.stack(np.meshgrid(np.minimum(xs, hi[0]), np.minimum(ys, hi[1]), indexing="ij"), -1).reshape(
         -1, 2
@@ -126,19 +123,14 @@ def base(pts: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     bands ``BAND`` high from its lowest point up, each point with its band's height over that
     point. A bowl's rim is wider than its foot and a wall under the rim holds it up as well."""
     low = float(pts[:, 2].min())
-    anchor = pts[:, :2].min(0)  # one grid for every band, so a point a lower band has is not kept twice
     outline, over = [], []
     for k in range(int(np.ptp(pts[:, 2]) / BAND) + 1):
         band = pts[(pts[:, 2] >= low + k * BAND) & (pts[:, 2] < low + (k + 1) * BAND)]
         if len(band):
-            xy = _fill(band[:, :2], anchor=anchor) - origin[:2]
+            xy = _fill(band[:, :2]) - origin[:2]
             outline.append(xy)
             over.append(np.full(len(xy), float(band[:, 2].min()) - low))
-    xy, height = np.concatenate(outline), np.concatenate(over)
-    # each point once, at its lowest band (the one it comes down on first: the bands are in order)
-    _, first = np.unique(np.round(xy, 6), axis=0, return_index=True)
-    first.sort()
-    return xy[first], height[first]
+    return np.concatenate(outline), np.concatenate(over)
 
 
 def support_under(hmap: HeightMap, foot: tuple[np.ndarray, np.ndarray], spots: np.ndarray) -> np.ndarray:
