@@ -364,9 +364,10 @@ def _roof(
     return (inner, hidden) if _above(hidden, box, 0.5) > ROOFED else None
 
 
-def room_under_roof(w: World, obj: str, target: str) -> float | None:
+def under_roof(w: World, obj: str, target: str) -> tuple[float, float] | None:
     """The least height (m) between the floor and the roof over the covered part of a region's
-    box; None where nothing roofs it (`_roof`). A hand pointing down over ``obj`` needs more."""
+    box (a hand pointing down over ``obj`` needs more), and the share of the box covered; None
+    where nothing roofs it (`_roof`)."""
     _, box = spots(w, target, obj)
     ignore = w.arm.bodies | w.bodies(obj)
     reach = np.zeros(2)
@@ -379,7 +380,7 @@ def room_under_roof(w: World, obj: str, target: str) -> float | None:
     if not len(cells):
         return None
     floor = np.array([[inner.x[i], inner.y[j], inner.height[i, j] + 0.002] for i, j in cells])
-    return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002
+    return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002, _above(hidden, box, 0.5)
 
 
 def upright_lean(hand: np.ndarray, axis: np.ndarray) -> float:

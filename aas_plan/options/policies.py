@@ -30,6 +30,7 @@ MISSED = 0.03  # the carry ended this far (m) from above the place: the arm cann
 NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushing on, it drags)
 SHORT = 0.002  # a thing carried in under a roof this far (m) short of its spot is moved on in
 UPRIGHT = 0.1  # a held thing tilted less than this (rad) hangs upright
+MOSTLY_COVERED = 0.5  # a roof over more than this share of a place's box covers most of it
 TOP_DOWN_STACK = 0.10  # a hand pointing down takes this much (m) over what it holds (fingers, hand)
 
 
@@ -86,16 +87,20 @@ def _must_lie(w: World, obj: str) -> bool:
 
 
 def _hand_stays_out(w: World, obj: str) -> bool:
-    """Whether the next step puts ``obj`` under a roof too low for a hand pointing down over it
-    (the microwave's cavity, a shelf's layer): the hand must stay outside, so the pick takes it
-    where it stands out furthest from its centre (a mug's handle, a pan's)."""
+    """Whether the next step puts ``obj`` under a roof over most of the place and too low for a
+    hand pointing down over it (the microwave's cavity, a shelf's layer; not a drawer under the
+    handle above it, open in front): the hand must stay outside, so the pick takes it where it
+    stands out furthest from its centre (a mug's handle, a pan's)."""
     if not w.then:
         return False
     op, *args = w.then[0]
     if op not in ("place_in", "place_on") or args[:1] != [obj]:
         return False
-    room = placing.room_under_roof(w, obj, args[1])
-    return room is not None and room < float(np.ptp(w.points(obj)[:, 2])) + TOP_DOWN_STACK
+    roof = placing.under_roof(w, obj, args[1])
+    if roof is None:
+        return False
+    room, share = roof
+    return share > MOSTLY_COVERED and room < float(np.ptp(w.points(obj)[:, 2])) + TOP_DOWN_STACK
 
 
 def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
