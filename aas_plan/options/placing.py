@@ -12,6 +12,8 @@ where the hand clears the rim.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import mujoco
@@ -29,6 +31,7 @@ from aas_plan.options.geometry import (
     height_map,
     rect_max,
 )
+from aas_plan.options.reach import Probe
 from aas_plan.options.world import World
 from aas_plan.sim.replay import ON_Z_ABOVE
 
@@ -294,9 +297,9 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         flat = foot_rest(floor, turned, where)
         tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
+        grip_xys = where - rot @ offset[:2]  # where the grip site comes to over each spot
         if hidden is not None:  # under a roof a hand over something higher than its underside cannot go
             _, hand_top = rect_max(hmap, yaw + float(turn), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
-            grip_xys = where - offset[:2] @ rot.T
             blocked = hand_top(grip_xys) > below + DROP - hang + HAND_ABOVE_SITE
         else:
             blocked = np.zeros(len(where), dtype=bool)
@@ -310,8 +313,7 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
             score = rest_z + cost + TURN_COST * abs(turn)
             score += TILT_COST * tilt  # where it would rest tilted only when nowhere else will do
             score += COVER_COST * share  # in from the side only where straight down will not do
-            grip_xy = c - rot @ offset[:2]
-            release = np.array([*grip_xy, rest_z + DROP - hang])
+            release = np.array([*grip_xys[k], rest_z + DROP - hang])
             # covered: in along the first side for now (every side and lift for the first few, below)
             side = first_side[k] if covered else None
             place = Placement(
@@ -457,15 +459,23 @@ def room(w: World, obj: str, target: str) -> float:
     return float(np.ptp(box, axis=0).max() / 2 + np.ptp(pts[:, :2], axis=0).max() / 2 + SIDE_ROOM)
 
 
+@contextmanager
+def _holding(w: World, obj: str) -> Iterator[Probe]:
+    """The probe, synced to the live state, with ``obj`` carried in the hand as it hangs now."""
+    probe = w.probe_now()
+    body = w.body(obj)
+    probe.hold(body, *probe.relative(body, *probe.pose(probe.q)))
+    try:
+        yield probe
+    finally:
+        probe.release()
+
+
 def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
     """On the model: the arm reaches the release pose by `Placement.way_in` from ``travel``, and
     neither the robot nor the held object (carried as it hangs now) touches anything on the way."""
-    probe = w.probe_now()
-    body = w.body(obj)
     frame = as_matrix(place.orientation)
-    here = probe.pose(probe.q)
-    probe.hold(body, *probe.relative(body, *here))
-    try:
+    with _holding(w, obj) as probe:
         first, *rest = place.way_in(travel)
         start = w.solve(first, frame)
         if start is None:
@@ -473,26 +483,18 @@ def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
         path = [(p, frame) for p in rest]
         way = probe.free_path(path, start, ignore=w.bodies(obj), clearance=CLEARANCE, step=STEP)
         return way is not None
-    finally:
-        probe.release()
 
 
 def release_clear(w: World, obj: str, place: Placement) -> bool:
     """Whether the hand and the held object (as it hangs now) are clear of everything at the
     release pose: where they are does not depend on the arm's posture, so a roof over the spot
     shows here at once, whichever way in (False only where the model is sure)."""
-    probe = w.probe_now()
-    body = w.body(obj)
-    here = probe.pose(probe.q)
-    probe.hold(body, *probe.relative(body, *here))
-    try:
+    with _holding(w, obj) as probe:
         end = w.solve(place.grip, as_matrix(place.orientation))
         if end is None:
             return True  # not found from here: the way in decides
         rigid = np.concatenate([np.array(sorted(w.hand_geoms), dtype=int), w.geoms(obj)])
         return not probe.touches(end, ignore=w.bodies(obj), clearance=CLEARANCE, geoms=rigid)
-    finally:
-        probe.release()
 
 
 def choose(w: World, obj: str, target: str, travel: float) -> Placement:

@@ -73,17 +73,23 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
         yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.05]), arm.yaw, CLOSE, tol=0.02)
 
 
+def _next_place(w: World, obj: str) -> str | None:
+    """Where the next step puts ``obj`` down (its support or container), None if it does not."""
+    if not w.then:
+        return None
+    op, *args = w.then[0]
+    return args[1] if op in ("place_in", "place_on") and args[:1] == [obj] else None
+
+
 def _must_lie(w: World, obj: str) -> bool:
     """Whether ``obj`` stands taller than it is wide and the next step puts it into a container it
     cannot stand in (`placing.stands_in`): a bowl does not fit lying on its side either."""
-    if not w.then:
-        return False
-    op, *args = w.then[0]
-    if op not in ("place_in", "place_on") or args[:1] != [obj]:
+    target = _next_place(w, obj)
+    if target is None:
         return False
     pts = w.points(obj)
     tall = float(np.ptp(pts[:, 2])) > float(np.ptp(pts[:, :2], axis=0).max())
-    return tall and not placing.stands_in(w, obj, args[1])
+    return tall and not placing.stands_in(w, obj, target)
 
 
 def _hand_stays_out(w: World, obj: str) -> bool:
@@ -91,12 +97,8 @@ def _hand_stays_out(w: World, obj: str) -> bool:
     hand pointing down over it (the microwave's cavity, a shelf's layer; not a drawer under the
     handle above it, open in front): the hand must stay outside, so the pick takes it where it
     stands out furthest from its centre (a mug's handle, a pan's)."""
-    if not w.then:
-        return False
-    op, *args = w.then[0]
-    if op not in ("place_in", "place_on") or args[:1] != [obj]:
-        return False
-    roof = placing.under_roof(w, obj, args[1])
+    target = _next_place(w, obj)
+    roof = None if target is None else placing.under_roof(w, obj, target)
     if roof is None:
         return False
     room, share = roof
