@@ -75,19 +75,21 @@ def test_spots_out_to_a_roofed_edge_are_checked_after_the_others() -> None:
 
 def test_a_thing_hanging_tilted_is_set_upright_by_leaning_the_hand() -> None:
     from aas_plan.options.control import axis_rotation, top_down
-    from aas_plan.options.placing import LEAN_MAX, Placement, upright_lean
+    from aas_plan.options.placing import LEAN_MAX, Placement, rotation, upright_lean
 
     hand = top_down(0.7)
     up = np.array([0.0, 0.0, 1.0])
-    assert upright_lean(hand, up) == 0.0  # upright already
-    for tilt in (0.2, -0.3):
-        # the thing turned in the fingers about the closing axis (the hand's x)
-        closing = hand[:, 0]
-        axis = axis_rotation(closing, tilt) @ up
+    assert not upright_lean(hand, up).any()  # upright already
+    # the thing turned in the fingers about the closing axis (a mug from its handle, the hand's
+    # x), about the axis across it (a bowl from its rim, the hand's y), or about both
+    turns = ((hand[:, 0], 0.2), (hand[:, 0], -0.3), (hand[:, 1], 0.26), (hand[:, 0] + hand[:, 1], 0.3))
+    for pivot, tilt in turns:
+        axis = axis_rotation(pivot / np.linalg.norm(pivot), tilt) @ up
         lean = upright_lean(hand, axis)
-        leaned = hand @ axis_rotation(np.eye(3)[0], lean)
+        assert np.isclose(np.linalg.norm(lean), abs(tilt))  # the least turn that rights it
+        leaned = hand @ rotation(lean)
         # the thing turns with the hand: its axis in the hand's frame stays, and comes upright
         assert np.allclose(leaned @ (hand.T @ axis), up, atol=1e-9)
         place = Placement(np.zeros(2), 0.0, np.zeros(3), 0.7, 0.0, 0.0, lean=lean)
         assert np.allclose(place.orientation, leaned)
-    assert upright_lean(hand, axis_rotation(hand[:, 0], LEAN_MAX + 0.1) @ up) == 0.0  # too far over
+    assert not upright_lean(hand, axis_rotation(hand[:, 1], LEAN_MAX + 0.1) @ up).any()  # too far over

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -65,8 +65,8 @@ class Placement:
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
     direction the object comes in along (None: straight down), how far above the release and
     from how far back, whether it would rest tilted there (a rim on a wall), whether the spot is
-    one of those out to a roofed region's edges (`spots`), tried after the others, and how far the
-    hand leans about its closing axis to set upright a thing that hangs tilted in the fingers."""
+    one of those out to a roofed region's edges (`spots`), tried after the others, and how the hand
+    leans (a rotation vector in its own frame) to set upright a thing hanging tilted in the fingers."""
 
     spot: np.ndarray
     turn: float
@@ -79,13 +79,13 @@ class Placement:
     out: float = 0.0
     tilted: bool = False
     edge: bool = False
-    lean: float = 0.0
+    lean: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
     @property
     def orientation(self) -> Orientation:
-        """The grip site's orientation at release: pointing down at ``yaw``, turned ``lean``
-        (rad) about the closing axis where that brings a held thing that hangs tilted upright."""
-        return self.yaw if self.lean == 0.0 else top_down(self.yaw) @ axis_rotation(np.eye(3)[0], self.lean)
+        """The grip site's orientation at release: pointing down at ``yaw``, turned by ``lean``
+        (in the hand's frame) where that brings a held thing that hangs tilted upright."""
+        return self.yaw if not self.lean.any() else top_down(self.yaw) @ rotation(self.lean)
 
     def way_in(self, travel: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
@@ -265,14 +265,14 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
         hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
     inner, hidden = _roof(w, target, box, reach, hmap, ignore) or (None, None)
     plain = len(where)  # spots past these are out to the edges, tried after them
-    lean = 0.0
+    lean = np.zeros(3)
     if hidden is not None:  # the object may go in only as far as keeps the hand out
         where = np.concatenate([where, spots(w, target, obj, edges=True)[0]])
         # a thing hanging tilted (a mug from its handle) reaches in short: the hand leans to set it
         # upright, and it is judged as it will then hang
         lean = upright_lean(arm.mat, np.array(d.xmat[w.body(obj)]).reshape(3, 3)[:, 2])
-        if lean != 0.0:
-            turn_to = arm.mat @ axis_rotation(np.eye(3)[0], lean) @ arm.mat.T
+        if lean.any():
+            turn_to = arm.mat @ rotation(lean) @ arm.mat.T
             pts = grip + (pts - grip) @ turn_to.T
             origin = grip + turn_to @ (origin - grip)
             foot = base(pts, origin)
@@ -385,14 +385,27 @@ def under_roof(w: World, obj: str, target: str) -> tuple[float, float] | None:
     return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002, _above(hidden, box, 0.5)
 
 
-def upright_lean(hand: np.ndarray, axis: np.ndarray) -> float:
-    """The turn (rad) about the hand's closing axis that brings a held thing's ``axis`` (its up,
-    in the world) upright: 0 where it hangs within ``LEAN_MIN`` of upright, or where it hangs
-    more than ``LEAN_MAX`` off (a thing that far over is not set right by leaning)."""
-    v = hand.T @ axis  # in the hand's frame, whose z points down
-    angle = float(-np.pi / 2 - np.arctan2(v[2], v[1]))
-    angle = (angle + np.pi) % (2 * np.pi) - np.pi
-    return angle if LEAN_MIN < abs(angle) < LEAN_MAX else 0.0
+def upright_lean(hand: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """The least turn of the hand (a rotation vector in its own frame) that brings a held thing's
+    ``axis`` (its up, in the world) upright, whichever way it hangs over (a mug from its handle
+    about the closing axis, a bowl from its rim about the rim): zero where it hangs within
+    ``LEAN_MIN`` of upright, or more than ``LEAN_MAX`` off (a thing that far over is not set
+    right by leaning)."""
+    v = hand.T @ np.asarray(axis, dtype=float)  # in the hand's frame, whose z points down
+    v /= np.linalg.norm(v)
+    down = np.array([0.0, 0.0, -1.0])  # the world's up, for a hand pointing down
+    angle = float(np.arccos(np.clip(v @ down, -1.0, 1.0)))
+    turn = np.cross(v, down)
+    if not LEAN_MIN < angle < LEAN_MAX or np.linalg.norm(turn) < 1e-9:
+        return np.zeros(3)
+    out: np.ndarray = turn / np.linalg.norm(turn) * angle
+    return out
+
+
+def rotation(vector: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a rotation vector (axis times angle)."""
+    angle = float(np.linalg.norm(vector))
+    return np.eye(3) if angle == 0.0 else axis_rotation(vector / angle, angle)
 
 
 def _key(p: Placement) -> tuple[bytes, float]:
