@@ -19,7 +19,14 @@ from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.options.execute import MAX_RECOVERIES
 from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
 from aas_plan.schema import LIBERO_SCHEMA
-from aas_plan.segments import SegmentationError, compare, load_segmentations, mean_metrics, validate
+from aas_plan.segments import (
+    DurationModel,
+    SegmentationError,
+    compare,
+    load_segmentations,
+    mean_metrics,
+    validate,
+)
 from aas_plan.segments.metrics import pair_by_demo
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim import DemoFile, DemoFileError, Replay, SimError
@@ -271,6 +278,15 @@ def _demo_scene(path: str, bddl: str | None, demo_file: DemoFile) -> Scene | Non
         return None
 
 
+def _recorded_task(demo_file: DemoFile) -> str | None:
+    """The task a demo file records (its stored BDDL's, else its file name's), None if none."""
+    try:
+        source, text = demo_file.task()
+        return (parse_bddl(text, source) if text is not None else load_bddl(source)).task_name
+    except (DemoFileError, BDDLError, OSError):
+        return None
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
     """``aas-plan verify DEMO.hdf5 --segments SEG.json``: pre/postconditions on replayed states."""
     try:
@@ -393,12 +409,25 @@ def cmd_segment(args: argparse.Namespace) -> int:
             scene = _demo_scene(args.demo_file, args.bddl, demos)
             if scene is None:
                 return EXIT_BAD_INPUT
+            if args.bddl and not args.force:
+                recorded = _recorded_task(demos)
+                if recorded is not None and recorded != scene.task_name:
+                    _print_err(
+                        f"{args.demo_file}: error: the file records task {recorded!r}, --bddl gives"
+                        f" {scene.task_name!r}; pass --force to segment it as that task anyway"
+                    )
+                    return EXIT_BAD_INPUT
             found = plan(scene)
             if isinstance(found, NoPlan):
                 _print_err(f"{scene.task_name}: no plan: {found.message}")
                 return EXIT_NO_PLAN
             ids = [args.demo] if args.demo else demos.demo_ids
-            segmenter = StateSegmenter()
+            try:
+                durations = DurationModel.load(args.durations) if args.durations else None
+            except ValueError as err:
+                _print_err(f"error: {err}")
+                return EXIT_BAD_INPUT
+            segmenter = StateSegmenter(durations=durations)
             for demo_id in ids:
                 result = segmenter.segment(demos[demo_id], scene, found)
                 if isinstance(result, Segmentation):
@@ -440,6 +469,17 @@ def cmd_batch(args: argparse.Namespace) -> int:
         bar.step(not isinstance(result, str))
 
     try:
+        durations = (
+            None
+            if args.durations is None
+            else DurationModel.from_schema()
+            if args.durations == "schema"
+            else DurationModel.load(args.durations)
+        )
+    except ValueError as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    try:
         report = run_batch(
             args.folder,
             args.output,
@@ -448,6 +488,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             frames=args.frames,
             progress=progress,
             backend=args.backend,
+            durations=durations,
         )
     except BackendError as err:
         _print_err(f"error: {err}")
@@ -557,6 +598,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demo", help="one demo group (default: every demo)")
     p.add_argument("--json", action="store_true", help="print segmentations as JSON")
     p.add_argument("-o", "--output", metavar="SEG.json", help="write the segmentations' JSON here")
+    p.add_argument(
+        "--durations", metavar="FILE", help="duration bounds for Stage III (JSON; default: the schema's)"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="segment with --bddl even where the file records another task"
+    )
     p.set_defaults(run=cmd_segment)
 
     p = sub.add_parser("batch", help="plan, segment, validate, verify and export every demo file of a folder")
@@ -572,6 +619,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="worker processes (default) or Ray tasks (a local Ray cluster unless one is joined)",
     )
     p.add_argument("--min-confidence", type=float, default=0.0, metavar="C")
+    p.add_argument(
+        "--durations",
+        metavar="FILE",
+        help="Stage III's duration bounds: a JSON file (DurationModel.save), or 'schema' for the"
+        " schema's own (default: fitted to the folder first; written to OUT/durations.json)",
+    )
     p.add_argument(
         "--frames", action="store_true", help="also write per-segment frame folders (needs images)"
     )

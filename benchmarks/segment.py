@@ -1,12 +1,15 @@
 """The state segmenter on generated demos against their ground truth, with the paper's metrics,
 and its throughput.
 
-    python benchmarks/segment.py DIR_OR_FILES... [--jitter 2]
+    python benchmarks/segment.py DIR_OR_FILES... [--jitter 2] [--fit | --durations FILE]
 
-DIR holds HDF5 files written by ``aas-plan generate`` (or benchmarks/generate.py --out DIR).
-Prints JSON: demos, segmentation success (accepted and SeqAcc 1), mean SeqAcc / EditSim /
-Cnt/Ord / IoU_idx / MAE, Stability@Jitter (keyframes moved by up to ±jitter frames), and frames
-segmented per second (replay and predicate evaluation included).
+DIR holds HDF5 files written by ``aas-plan generate`` (or benchmarks/generate.py --out DIR, or
+their human-timed variants from benchmarks/retime.py). Prints JSON: demos, segmentation success
+(accepted and SeqAcc 1), mean SeqAcc / EditSim / Cnt/Ord / IoU_idx / MAE, Stability@Jitter
+(keyframes moved by up to ±jitter frames), and frames segmented per second (replay and predicate
+evaluation included). Stage III checks lengths against the schema's bounds, those in FILE, or
+with ``--fit`` bounds fitted to the demos themselves (a first pass with no bounds, then
+`DurationModel.fit`), as ``aas-plan batch`` does; the bounds used are in the output.
 """
 
 from __future__ import annotations
@@ -25,11 +28,15 @@ def main() -> None:
     )
     parser.add_argument("paths", nargs="+")
     parser.add_argument("--jitter", type=int, default=2)
+    bounds = parser.add_mutually_exclusive_group()
+    bounds.add_argument("--fit", action="store_true", help="fit the duration bounds to these demos")
+    bounds.add_argument("--durations", default=None, help="duration bounds (JSON, DurationModel.save)")
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     from aas_plan import parse_bddl, plan
     from aas_plan.planning.result import Plan
     from aas_plan.segments import compare, mean_metrics
+    from aas_plan.segments.durations import DurationModel
     from aas_plan.segments.keyframes import jittered
     from aas_plan.segments.metrics import stability_at_jitter
     from aas_plan.segments.model import Segmentation
@@ -39,10 +46,29 @@ def main() -> None:
     files = [
         p for x in args.paths for p in (sorted(Path(x).glob("*.hdf5")) if Path(x).is_dir() else [Path(x)])
     ]
+    cached: dict[tuple[str, str], object] = {}
+    durations = DurationModel.load(args.durations) if args.durations else None
+    if args.fit:  # a first pass with no bounds; the fit learns from what it accepts
+        first = StateSegmenter(jitter=0, durations=DurationModel.unbounded())
+        accepted = []
+        for path in files:
+            with DemoFile(path) as demos:
+                if not len(demos):
+                    continue
+                scene = parse_bddl(demos.attrs["bddl_file_content"], str(demos.attrs["bddl_file_name"]))
+                found = plan(scene)
+                assert isinstance(found, Plan)
+                for demo in demos:
+                    cues = step_cues(demo, scene, found)
+                    cached[(str(path), demo.demo_id)] = cues
+                    result = first.segment(demo, scene, found, cues=cues)
+                    if isinstance(result, Segmentation):
+                        accepted.append(result)
+        durations = DurationModel.from_schema().fit(accepted)
     pairs, stabilities, per_task, rejected = [], [], {}, []
     frames = 0
     seconds = 0.0
-    segmenter = StateSegmenter(jitter=args.jitter)
+    segmenter = StateSegmenter(jitter=args.jitter, durations=durations)
     for path in files:
         with DemoFile(path) as demos:
             if not len(demos):
@@ -55,7 +81,7 @@ def main() -> None:
                 gold = Segmentation.from_data(demo.attrs["segmentation"], f"{path}:{demo.demo_id}")
                 start = time.perf_counter()
                 replay = Replay.from_demo(demo, scene)
-                cues = step_cues(demo, scene, found, None, replay)
+                cues = cached.get((str(path), demo.demo_id)) or step_cues(demo, scene, found, None, replay)
                 result = segmenter.segment(demo, scene, found, cues=cues)
                 seconds += time.perf_counter() - start
                 frames += demo.T
@@ -67,11 +93,13 @@ def main() -> None:
                 ok += metrics.seq_acc == 1.0
                 # Stability@Jitter: keyframes every other frame, at jitter 0 and ±jitter
                 base = list(range(0, demo.T, 2))
-                ref = StateSegmenter(frames=base, jitter=0).segment(demo, scene, found, cues=cues)
+                ref = StateSegmenter(frames=base, jitter=0, durations=durations).segment(
+                    demo, scene, found, cues=cues
+                )
                 runs = [
-                    StateSegmenter(frames=jittered(base, args.jitter, demo.T, seed=s), jitter=0).segment(
-                        demo, scene, found, cues=cues
-                    )
+                    StateSegmenter(
+                        frames=jittered(base, args.jitter, demo.T, seed=s), jitter=0, durations=durations
+                    ).segment(demo, scene, found, cues=cues)
                     for s in (1, 2, 3)
                 ]
                 runs = [r for r in runs if isinstance(r, Segmentation)]
@@ -86,6 +114,7 @@ def main() -> None:
         "metrics": {k: round(v, 4) for k, v in mean_metrics(pairs).items()} if pairs else {},
         "stability_at_jitter": round(sum(stabilities) / len(stabilities), 4) if stabilities else None,
         "frames_per_second": round(frames / seconds, 1) if seconds else 0.0,
+        "durations": (durations or DurationModel.from_schema()).to_data()["classes"],
         "rejected": rejected[:20],
         "per_task": per_task,
     }

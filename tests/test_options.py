@@ -136,6 +136,24 @@ def test_cli_segment_json(generated: Generated, capsys: pytest.CaptureFixture[st
 
 @pytest.mark.libero
 @pytest.mark.slow
+def test_cli_segment_refuses_another_task_unless_forced(
+    generated: Generated, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A "put the bowl on the plate" file segmented as "open the middle drawer": refused (the file
+    records its task), and with --force rejected, since the drawer never opens."""
+    from aas_plan.cli import main
+
+    _, bowl = generated["bowl"]
+    drawer, _ = generated["drawer"]
+    assert main(["segment", str(bowl.path), "--bddl", str(drawer)]) == 2
+    err = capsys.readouterr().err
+    assert "records task 'put_the_bowl_on_the_plate'" in err and "--force" in err
+    assert main(["segment", str(bowl.path), "--bddl", str(drawer), "--force", "--demo", "demo_0"]) == 1
+    assert "its effects do not hold" in capsys.readouterr().out
+
+
+@pytest.mark.libero
+@pytest.mark.slow
 def test_cli_generate_writes_a_file(tmp_path: Path, libero_task: Callable[[str, str], Path]) -> None:
     from aas_plan.cli import main
 
@@ -179,9 +197,9 @@ def test_grasp_refuses_what_no_pinch_fits() -> None:
 
 @pytest.mark.libero
 @pytest.mark.slow
-def test_state_segmenter_is_less_confident_with_the_wrong_plan(generated: Generated) -> None:
+def test_state_segmenter_rejects_the_wrong_plan_naming_the_literal(generated: Generated) -> None:
     """The drawer demo segmented as "open the top drawer" (the wrong drawer): β never holds, so
-    the model score, and the confidence, drop."""
+    the segmentation is rejected, saying which step's which effect does not hold."""
     from aas_plan.planning.result import Step
     from aas_plan.sim.segmenter import StateSegmenter
 
@@ -196,8 +214,10 @@ def test_state_segmenter_is_less_confident_with_the_wrong_plan(generated: Genera
         demo = demos["demo_0"]
         good = StateSegmenter().segment(demo, scene, right)
         bad = StateSegmenter().segment(demo, scene, wrong)
-    assert isinstance(good, Segmentation) and isinstance(bad, Segmentation)
-    assert bad.segments[0].confidence < good.segments[0].confidence - 0.2
+    assert isinstance(good, Segmentation) and good.segments[0].confidence > 0.8
+    assert not isinstance(bad, Segmentation)
+    assert f"step 0 open({wrong_unit})" in bad.reasons[0]
+    assert f"opened({wrong_unit})" in bad.reasons[0]
 
 
 @pytest.mark.libero

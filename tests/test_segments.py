@@ -142,11 +142,45 @@ def test_duration_model_overrides_and_fit() -> None:
     assert validate(long_place, PLAN, model).accepted
     assert not validate(long_place, PLAN, model, task="kitchen").accepted
     data = [segmentation((0, 49), (50, 50 + d), (51 + d, 90 + d)) for d in range(40, 80)]
-    fitted = DurationModel.from_schema().fit(data, quantiles=(0.0, 1.0))
+    fitted = DurationModel.from_schema().fit(data, quantiles=(0.0, 1.0), margin=0.0)
     assert fitted.bounds("place_in") == Duration(min_frames=41, max_frames=80)
     assert fitted.bounds("pick") == Duration(min_frames=50, max_frames=50)
     with pytest.raises(KeyError, match="no duration bounds for operator 'juggle'"):
         fitted.bounds("juggle")
+    # by default the quantiles are widened by a quarter either way: people vary more than a sample
+    widened = DurationModel.from_schema().fit(data, quantiles=(0.0, 1.0))
+    assert widened.bounds("place_in") == Duration(min_frames=30, max_frames=100)
+    with pytest.raises(ValueError, match="margin"):
+        DurationModel.from_schema().fit(data, margin=1.5)
+    # a slow dataset (every pick and place twice the schema's longest) is slow for the classes it
+    # has too few of as well: their bounds stretch by as much
+    slow = [segmentation((0, 239), (240, 479), (480, 719)) for _ in range(6)]
+    stretched = DurationModel.from_schema().fit(slow, quantiles=(0.0, 1.0), margin=0.0)
+    assert stretched.bounds("pick") == Duration(min_frames=240, max_frames=240)
+    schema_open = DurationModel.from_schema().bounds("open")
+    assert stretched.bounds("open").max_frames == 2 * schema_open.max_frames
+    assert stretched.bounds("open").min_frames == schema_open.min_frames
+
+
+def test_duration_bounds_round_trip_and_bad_files_name_the_entry(tmp_path: Path) -> None:
+    model = DurationModel.from_schema().with_class("pick", Duration(min_frames=25, max_frames=300))
+    model = model.with_task("kitchen", "place_in", Duration(min_frames=40, max_frames=60))
+    path = tmp_path / "durations.json"
+    model.save(path)
+    loaded = DurationModel.load(path)
+    assert loaded.bounds("pick") == Duration(min_frames=25, max_frames=300)
+    assert loaded.bounds("place_in", task="kitchen") == Duration(min_frames=40, max_frames=60)
+    assert loaded.to_data() == model.to_data()
+    assert DurationModel.unbounded().bounds("pick").contains(10_000)
+    path.write_text('{"classes": {"pick": [30]}}')
+    with pytest.raises(ValueError, match=r"durations.json: classes.pick: expected \[min_frames, max_frames\]"):
+        DurationModel.load(path)
+    path.write_text('{"classes": {"juggle": [1, 2]}}')
+    with pytest.raises(ValueError, match="classes.juggle: unknown operator"):
+        DurationModel.load(path)
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="not a readable JSON file"):
+        DurationModel.load(path)
 
 
 def test_duration_slack_and_calibration() -> None:

@@ -1,6 +1,8 @@
 """Plan → segment → validate → verify → export over every demonstration file of a folder, in
 worker processes or on a Ray cluster. A file that cannot be read is reported and skipped; the batch
-goes on."""
+goes on. Stage III's duration bounds are fitted to the folder first (a pass that only segments,
+with no bounds: `DurationModel.fit` on what it cuts), unless bounds are given; the bounds used
+are written beside the dataset (``durations.json``)."""
 
 from __future__ import annotations
 
@@ -10,10 +12,18 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from aas_plan.datasets.export import ExportSummary, export
-from aas_plan.datasets.slicing import SliceResult, slice_file
+from aas_plan.datasets.slicing import SliceResult, demo_scene, slice_file
+from aas_plan.planning import NoPlan, plan
+from aas_plan.segments.durations import DurationModel
+from aas_plan.segments.model import Segmentation
+from aas_plan.sim.demos import DemoFile
+from aas_plan.sim.segmenter import StateSegmenter
+
+#: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
+DURATIONS_FILE = "durations.json"
 
 
 @dataclass
@@ -23,6 +33,8 @@ class BatchReport:
     results: list[SliceResult] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     export: ExportSummary | None = None
+    #: The duration bounds Stage III used (fitted to the folder, or given).
+    durations: dict[str, Any] = field(default_factory=dict)
     slice_seconds: float = 0.0  # wall time of plan → segment → validate → verify over all files
     export_seconds: float = 0.0
 
@@ -63,14 +75,37 @@ class BatchReport:
         return "\n".join(f"{name:<24}{value}" for name, value in rows)
 
 
-def _slice(path: str) -> SliceResult | str:
-    """One file in a worker; an error comes back as its message, never as a dead worker."""
+def _slice(path: str, bounds: dict[str, Any] | None = None) -> SliceResult | str:
+    """One file in a worker, Stage III checking lengths against ``bounds`` (`DurationModel.to_data`;
+    the schema's when None); an error comes back as its message, never as a dead worker."""
     import warnings
 
     with warnings.catch_warnings():  # the BDDL's warnings are LIBERO's quirks, not this file's fault
         warnings.simplefilter("ignore")
         try:
-            return slice_file(path)
+            durations = DurationModel.from_data(bounds) if bounds is not None else None
+            return slice_file(path, segmenter=StateSegmenter(durations=durations))
+        except Exception as err:
+            return f"{type(err).__name__}: {err}"
+
+
+def _cut(path: str, bounds: dict[str, Any] | None = None) -> list[Segmentation] | str:
+    """The first pass over one file: its demos segmented with no duration bounds (what the
+    predicates cut), for the fit; an error comes back as its message."""
+    import warnings
+
+    del bounds  # the same call shape as `_slice`
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            segmenter = StateSegmenter(durations=DurationModel.unbounded(), jitter=0)
+            with DemoFile(path) as demos:
+                scene = demo_scene(demos)
+                found = plan(scene)
+                if isinstance(found, NoPlan):
+                    return f"{scene.task_name}: no plan: {found.message}"
+                cuts = (segmenter.segment(demo, scene, found) for demo in demos)
+                return [c for c in cuts if isinstance(c, Segmentation)]
         except Exception as err:
             return f"{type(err).__name__}: {err}"
 
@@ -89,14 +124,20 @@ class BackendError(RuntimeError):
     """The chosen backend cannot run here (unknown, or its package is not installed)."""
 
 
-def _in_processes(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult | str]]:
-    """Slice the files in this process (one worker) or a process pool, yielding as each finishes."""
+Job = Callable[[str, dict[str, Any] | None], Any]
+
+
+def _in_processes(
+    files: list[str], workers: int, job: Job = _slice, bounds: dict[str, Any] | None = None
+) -> Iterator[tuple[str, Any]]:
+    """Run ``job`` on each file in this process (one worker) or a process pool, yielding as each
+    finishes."""
     if workers <= 1:
         for path in files:
-            yield path, _slice(path)
+            yield path, job(path, bounds)
         return
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(_slice, path): path for path in files}
+        futures = {pool.submit(job, path, bounds): path for path in files}
         for future in as_completed(futures):
             try:
                 yield futures[future], future.result()
@@ -104,8 +145,10 @@ def _in_processes(files: list[str], workers: int) -> Iterator[tuple[str, SliceRe
                 yield futures[future], f"worker failed: {type(err).__name__}: {err}"
 
 
-def _on_ray(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult | str]]:
-    """Slice the files as Ray tasks: on the cluster already joined, else on a local one of
+def _on_ray(
+    files: list[str], workers: int, job: Job = _slice, bounds: dict[str, Any] | None = None
+) -> Iterator[tuple[str, Any]]:
+    """Run ``job`` on the files as Ray tasks: on the cluster already joined, else on a local one of
     ``workers`` CPUs started here (and shut down at the end)."""
     try:
         import ray
@@ -115,8 +158,8 @@ def _on_ray(files: list[str], workers: int) -> Iterator[tuple[str, SliceResult |
     if started:
         ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
     try:
-        task = ray.remote(num_cpus=1)(_slice)
-        pending = {task.remote(path): path for path in files}
+        task = ray.remote(num_cpus=1)(job)
+        pending = {task.remote(path, bounds): path for path in files}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             path = pending.pop(ready[0])
@@ -138,9 +181,11 @@ def run_batch(
     frames: bool = False,
     progress: Callable[[str, SliceResult | str], None] | None = None,
     backend: Backend = "process",
+    durations: DurationModel | None = None,
 ) -> BatchReport:
     """Slice every demo file under ``folder`` on ``workers`` processes (``backend="process"``) or Ray
-    tasks (``backend="ray"``) and export what passes to ``out``."""
+    tasks (``backend="ray"``) and export what passes to ``out``. Stage III checks lengths against
+    ``durations``, or, when None, bounds fitted to the folder in a first pass."""
     if backend not in BACKENDS:
         raise BackendError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     files = demo_files(folder, out)
@@ -148,7 +193,11 @@ def run_batch(
     done: dict[str, SliceResult | str] = {}
     run = _on_ray if backend == "ray" else _in_processes
     start = time.perf_counter()
-    for path, result in run(files, workers):
+    if durations is None:
+        cuts = [c for _, found in run(files, workers, _cut) if not isinstance(found, str) for c in found]
+        durations = DurationModel.from_schema().fit(cuts)
+    report.durations = durations.to_data()
+    for path, result in run(files, workers, _slice, report.durations):
         done[path] = result
         if progress:
             progress(path, result)
@@ -162,5 +211,7 @@ def run_batch(
     segments = [s for r in report.results for s in r.segments]
     start = time.perf_counter()
     report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    durations.save(Path(out) / DURATIONS_FILE)
     report.export_seconds = time.perf_counter() - start
     return report

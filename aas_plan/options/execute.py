@@ -146,7 +146,7 @@ class _Runner:
         its preconditions."""
         w, op = self.w, self.schema.operator(step.op)
         checks = self.effects(step)
-        lets_go = not any(lit.predicate == "grasped" for lit in op.add)  # all but pick end empty-handed
+        lets_go = op.lets_go  # all but pick end empty-handed
         start = self.frames()
         w.tries[str(step)] += 1
         reason = ""

@@ -82,6 +82,12 @@ class Operator(_Frozen):
         return (*self.add, *(lit.model_copy(update={"positive": False}) for lit in self.delete))
 
     @property
+    def lets_go(self) -> bool:
+        """Whether the option ends empty-handed (it adds no ``grasped``): it has ended only once
+        the hand is clear of everything as well."""
+        return not any(lit.predicate == "grasped" for lit in self.add)
+
+    @property
     def visible_params(self) -> tuple[Param, ...]:
         """The parameters a plan step shows (all but the implied ones)."""
         return tuple(p for p in self.params if not p.implied)

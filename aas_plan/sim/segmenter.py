@@ -2,16 +2,23 @@
 
 For each frame we evaluate, on the sim predicates, whether each plan step's termination
 literals hold (β) and whether the next step's preconditions hold, and how fast the grip site
-moves. Dynamic programming then places the K−1 boundaries, in plan order and within each
-operator's duration bounds, minimising
+moves. Dynamic programming then places the K−1 boundaries, in plan order, minimising
 
     Σ_k  A·[β_k fails at its end] + B·[pre_{k+1} fails at its start]
-         + C·calm(boundary) + D·(frames β_k already held before the boundary)/20
+         + C·calm(boundary) + D·(frames of motion while β_k already held)/20
+         + [the step's frames of motion outside its duration bounds]
          + E·(1 − heading_{k+1}(boundary))
 
 where calm is low where the grip site slows or turns, and heading_{k+1} is how straight it then
 heads for what step k+1 acts on (a boundary comes where an option has reached its termination
-and the next option's motion begins). Stage III validation and confidence follow, as for any segmenter.
+and the next option's motion begins). Time is counted in frames of motion at the demo's pace
+(how fast its grip site moves when it moves, `pace`): a pause adds none, and a slow demo's
+frames count for less, so neither moves a boundary; the speeds and spans the cues are read
+over scale with the pace too. Where the predicates leave a boundary open (a lift goes on
+smoothly from a pick into the carry), the operator's duration bounds, on those frames, break
+the tie; Stage III then checks the real lengths, with a `DurationModel` fitted to the data
+where one is given. A step whose effects do not hold at the
+end of its segment is rejected, naming the literal.
 """
 
 from __future__ import annotations
@@ -35,9 +42,10 @@ from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.verify import SchemaFacts, bind, literal_checks
+from aas_plan.sim.verify import SchemaFacts, bind, fact_text, literal_checks
 
 GRIP_SITE = "gripper0_grip_site"
+MOVING = 1e-3  # m per frame at pace 1: the grip site moves faster than this
 
 
 @dataclass(frozen=True)
@@ -105,13 +113,16 @@ def step_cues(
     replay: Replay | None = None,
     schema: Schema = LIBERO_SCHEMA,
 ) -> StepCues:
-    """Evaluate every step's termination and preconditions, and where the grip site is, on ``frames``."""
+    """Evaluate every step's termination (with, for a step that lets go, the hand clear of
+    everything, as the options end), its preconditions, and where the grip site is, on ``frames``."""
     replay = replay or Replay.from_demo(demo, scene)
     problem = scene_problem(scene)
     facts = SchemaFacts(replay, problem)
     static = {p.name for p in schema.predicates if p.static}
     chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
     checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
+    lets_go = [schema.operator(step.op).lets_go for step in plan.steps]
+    hand = _hand_geoms(replay.model)
     for step in plan.steps:
         op = schema.operator(step.op)
         binding = bind(op, step.args, problem, static)
@@ -129,10 +140,26 @@ def step_cues(
             where[i] = replay.data.site_xpos[site]
         for k, (kind, index) in enumerate(spots):
             focus[k, i] = replay.data.site_xpos[index] if kind == "site" else replay.data.xpos[index]
+        clear = _clear(replay.data, hand)
         for k, (term, pre) in enumerate(checks):
-            beta[k, i] = all(facts.holds(f) == v for f, v in term)
+            beta[k, i] = (clear or not lets_go[k]) and all(facts.holds(f) == v for f, v in term)
             pre_ok[k, i] = all(facts.holds(f, precondition=True) == v for f, v in pre)
     return StepCues(chosen, beta, pre_ok, where, focus)
+
+
+def _hand_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Whether each geom belongs to the gripper (robosuite's ``gripper0_`` bodies)."""
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
+    hand_bodies = [b for b, name in enumerate(names) if name.startswith("gripper0_")]
+    return np.isin(model.geom_bodyid, hand_bodies)
+
+
+def _clear(data: mujoco.MjData, hand: np.ndarray) -> bool:
+    """Nothing but the gripper itself touches the gripper (contacts as last computed)."""
+    if not data.ncon:
+        return True
+    g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
+    return not bool(np.any(hand[g1] != hand[g2]))
 
 
 def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
@@ -151,11 +178,15 @@ def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
 class StateSegmenter:
     """Segment a replayable demo (`aas_plan.sim.Demo`) into the plan's steps from its states.
 
-    ``frames`` restricts the segmenter to keyframes (all frames when None); ``jitter_runs`` extra
-    runs on keyframes moved by up to ``jitter`` frames give each segment's jitter agreement,
-    which Stage III blends into its confidence."""
+    ``durations``: the bounds Stage III checks each segment's length against (the schema's when
+    None; `DurationModel.fit` learns them from a dataset); ``prior``: the bounds, on frames of
+    motion at pace 1, that break ties the predicates leave open (the schema's when None).
+    ``frames`` restricts the segmenter to keyframes (all frames when None); ``jitter_runs``
+    extra runs on keyframes moved by up to ``jitter`` frames give each segment's jitter
+    agreement, which Stage III blends into its confidence."""
 
     durations: DurationModel | None = None
+    prior: DurationModel | None = None
     frames: Sequence[int] | None = None
     jitter: int = 2
     jitter_runs: int = 2
@@ -167,27 +198,40 @@ class StateSegmenter:
     heading_span: int = 3
     min_move: float = 0.005
     v_ref: float = 0.01
+    pace_speed: float = 0.012  # m/frame: the brisk speed (upper quartile) of a demo at pace 1
+
+    def pace(self, cues: StepCues) -> float:
+        """How many times slower than ``pace_speed`` the demo's grip site moves when it moves
+        (the upper quartile of its speed), within 0.5–4: frame-based spans are scaled by it."""
+        speed = cues.speed()
+        moving = speed[speed > 1e-3]
+        if not len(moving):
+            return 1.0
+        return float(np.clip(self.pace_speed / float(np.percentile(moving, 75)), 0.5, 4.0))
 
     def cut(self, cues: StepCues, plan: Plan, T: int, task: str | None = None) -> list[int]:
         """The start frame of each step (the first is 0), by dynamic programming over the cues."""
-        durations = self.durations or DurationModel.from_schema()
+        prior = self.prior or DurationModel.from_schema()
         f, K, n = cues.frames.astype(int), len(plan.steps), len(cues.frames)
         if n < K:
             raise ValueError(f"{n} evaluated frames cannot hold {K} steps")
-        # how long (frames) β has held, up to each evaluated frame
+        pace = self.pace(cues)
+        speed = cues.speed()
+        # time as the cues count it: the frames in which the grip site moves, at pace 1 (a pause
+        # adds none, slow motion no more than brisk)
+        moving = (speed * pace > MOVING) * np.diff(np.append(f, T)) / pace
+        active = np.concatenate([[0.0], np.cumsum(moving)])
+        # how long β has held so, up to each evaluated frame
         held = np.zeros((K, n))
         for i in range(1, n):
-            held[:, i] = np.where(cues.beta[:, i], held[:, i - 1] + (f[i] - f[i - 1]), 0.0)
-        held[:, 0] = cues.beta[:, 0]
-        calm = np.minimum(cues.speed() / self.v_ref, 3.0) / 3.0 + (1.0 - cues.turn())  # low: boundary-like
-        heading = cues.heading(self.heading_span, self.min_move)
-        ends = np.append(f[1:], T)  # a step ending at evaluated frame j covers up to ends[j] - 1
-        starts = f.copy()
-        starts[0] = 0
+            held[:, i] = np.where(cues.beta[:, i], held[:, i - 1] + moving[i - 1], 0.0)
+        span = max(1, round(3 * pace))
+        calm = np.minimum(speed * pace / self.v_ref, 3.0) / 3.0 + (1.0 - cues.turn(span))  # low: a boundary
+        heading = cues.heading(max(1, round(self.heading_span * pace)), self.min_move)
         best = np.full((K, n), np.inf)
         back = np.zeros((K, n), dtype=int)
         for k in range(K):
-            bounds = durations.bounds(plan.steps[k].op, task)
+            bounds = prior.bounds(plan.steps[k].op, task)
             last = k == K - 1
             js = [n - 1] if last else range(k, n - 1)
             for j in js:
@@ -200,7 +244,7 @@ class StateSegmenter:
                 # step k starts at evaluated frame i (the first step at frame 0)
                 first = np.array([0]) if k == 0 else np.arange(1, j + 1)
                 prev = np.zeros(1) if k == 0 else best[k - 1, first - 1]
-                length = ends[j] - starts[first]
+                length = active[j + 1] - active[first]
                 over = np.maximum(bounds.min_frames - length, 0) + np.maximum(length - bounds.max_frames, 0)
                 cost = prev + end_cost + np.where(over > 0, 5.0 + over / 10.0, 0.0)
                 m = int(np.argmin(cost))
@@ -230,6 +274,40 @@ class StateSegmenter:
             segments.append(Segment(op=step.op, args=step.args, start=s, end=e, confidence=score))
         return Segmentation(demo=demo.demo_id, T=demo.T, segments=tuple(segments))
 
+    def _unmet(
+        self,
+        result: Segmentation,
+        cues: StepCues,
+        demo: Demo,
+        scene: Scene,
+        plan: Plan,
+        replay: Replay | None,
+        schema: Schema = LIBERO_SCHEMA,
+    ) -> list[str]:
+        """For each step whose effects do not hold where its segment ends (where the next one
+        begins; the last frame for the last), which literals fail there: the demo does not show
+        that step done (another task's demo, a failed attempt)."""
+        out = []
+        problem = scene_problem(scene)
+        static = {p.name for p in schema.predicates if p.static}
+        last = len(result.segments) - 1
+        for k, (step, seg) in enumerate(zip(plan.steps, result.segments, strict=True)):
+            frame = seg.end + 1 if k < last else seg.end
+            i = int(np.searchsorted(cues.frames, frame, side="right")) - 1
+            if cues.beta[k, i]:
+                continue
+            replay = replay or Replay.from_demo(demo, scene)
+            replay.set_state(demo.states_at([int(cues.frames[i])])[0])
+            facts = SchemaFacts(replay, problem)
+            op = schema.operator(step.op)
+            checks = literal_checks(op.termination, bind(op, step.args, problem, static))
+            failing = [("" if v else "not ") + fact_text(f) for f, v in checks if facts.holds(f) != v]
+            if op.lets_go and not _clear(replay.data, _hand_geoms(replay.model)):
+                failing.append("the hand still touches something")
+            at = int(cues.frames[i])
+            out.append(f"step {k} {step}: its effects do not hold at frame {at}: {'; '.join(failing)}")
+        return out
+
     def segment(
         self, demo: Demo, scene: Scene, plan: Plan, replay: Replay | None = None, cues: StepCues | None = None
     ) -> Segmentation | Rejection:
@@ -242,6 +320,9 @@ class StateSegmenter:
         result = self._run(main, demo, scene, plan)
         if isinstance(result, Rejection):
             return result
+        unmet = self._unmet(result, main, demo, scene, plan, replay)
+        if unmet:
+            return Rejection(demo.demo_id, tuple(unmet))
         report = validate(result, plan, durations, task=scene.task_name)
         if not report.accepted:
             return Rejection(demo.demo_id, tuple(c.detail for c in report.failures))

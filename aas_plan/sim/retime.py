@@ -1,0 +1,201 @@
+"""Human timing for scripted demos: pauses and slowed motion put into a demo's recorded actions,
+re-simulated in LIBERO (the ``libero`` extra) and kept only where LIBERO still judges the task
+done, with the ground-truth segmentation carried through the inserted frames.
+
+LIBERO's human demos are slower than the scripted ones, with holds and uneven speed; their files
+are not at hand, so this is how the segmenter is tested on such timing. A pause holds the pose
+(a zero OSC delta, the gripper command kept) and always falls inside a step, away from its ends,
+so it stays in that step's segment; slowing by ``slow`` spreads each action's motion over
+``slow`` times as many frames.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aas_plan.segments.model import Segment, Segmentation
+from aas_plan.sim.demos import Demo, DemoFile, DemoRecord, write_demo_file
+from aas_plan.sim.libero_env import recording_env
+
+EDGE = 8  # a pause starts at least this many frames inside its step's segment
+CALM = 0.1  # and where the arm was hardly moving (the position command's size, of at most 1)
+MOTION = slice(0, 6)  # an OSC_POSE action's position and rotation deltas; the last is the gripper
+_FILE_ATTRS = ("problem_info", "env_args", "bddl_file_name", "bddl_file_content", "plan", "generator")
+
+
+@dataclass(frozen=True)
+class Timing:
+    """How to retime a demo: ``pauses`` holds of ``pause_frames`` (low, high) frames each, at
+    random points inside random steps, and every motion slowed ``slow`` times (1: as recorded)."""
+
+    pauses: int = 0
+    pause_frames: tuple[int, int] = (10, 40)
+    slow: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.pauses < 0:
+            raise ValueError(f"pauses must be 0 or more, got {self.pauses}")
+        low, high = self.pause_frames
+        if not 1 <= low <= high:
+            raise ValueError(f"pause_frames must be 1 <= low <= high, got {self.pause_frames}")
+        if self.slow < 1.0:
+            raise ValueError(f"slow must be 1 or more (a stretch), got {self.slow}")
+
+
+def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
+    """The retimed ``actions`` (those between a demo's frames: one fewer than its frames) and, for
+    each recorded frame, the retimed frame it now is (a segment starting at frame ``s`` starts at
+    ``index[s]``; the last frame, after the last action, is ``index[-1]``)."""
+    actions = np.asarray(actions, dtype=float)
+    rng = np.random.default_rng(timing.seed)
+    holds: dict[int, int] = {}  # recorded frame -> frames held before it
+    # OSC takes each command from where the hand is, so a hold while it lags behind a fast move
+    # would shift all that follows: pauses come where it was hardly moving (as a person hesitates
+    # before a grasp or a release), inside a step
+    calm = np.flatnonzero(np.linalg.norm(actions[:, :3], axis=1) < CALM) + 1
+    inner = [s for s in truth.segments if s.end - s.start > 2 * EDGE]
+    last = len(actions) - 1
+    spots = [[int(t) for t in calm if seg.start + EDGE <= t <= min(seg.end - EDGE, last)] for seg in inner]
+    chosen = [at for at in spots if at]
+    for _ in range(timing.pauses if chosen else 0):
+        at_calm = chosen[int(rng.integers(len(chosen)))]
+        at = at_calm[int(rng.integers(len(at_calm)))]
+        low, high = timing.pause_frames
+        holds[at] = holds.get(at, 0) + int(rng.integers(low, high + 1))
+    out: list[np.ndarray] = []
+    index = np.zeros(len(actions) + 1, dtype=int)
+    owed = 0.0  # frames of slowed motion carried over, so the stretch is exact on average
+    for t, action in enumerate(actions):
+        if t in holds:
+            hold = np.zeros_like(action)
+            hold[MOTION.stop :] = actions[t - 1][MOTION.stop :] if t else action[MOTION.stop :]
+            out.extend([hold] * holds[t])
+        index[t] = len(out)
+        owed += timing.slow
+        n = max(1, int(np.floor(owed)))
+        owed -= n
+        slowed = action.copy()
+        slowed[MOTION] = action[MOTION] / timing.slow
+        out.extend([slowed] * n)
+    index[len(actions)] = len(out)
+    return np.asarray(out).reshape(-1, actions.shape[1]), index
+
+
+def carried(truth: Segmentation, index: np.ndarray, T: int, demo: str) -> Segmentation:
+    """``truth`` with each segment's start moved to its retimed frame, over a demo of ``T`` frames."""
+    starts = [int(index[s.start]) for s in truth.segments]
+    ends = [*(s - 1 for s in starts[1:]), T - 1]
+    segments = tuple(
+        Segment(op=s.op, args=s.args, start=a, end=b, confidence=s.confidence)
+        for s, a, b in zip(truth.segments, starts, ends, strict=True)
+    )
+    return Segmentation(demo=demo, T=T, segments=segments)
+
+
+def resimulate(env: Any, demo: Demo, actions: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Run ``actions`` in ``env`` from the demo's first state in its own saved model (as LIBERO's
+    replay does): the states before each action and after the last, and whether LIBERO's check
+    passes at the end."""
+    env.reset()
+    env.env.reset_from_xml_string(demo.model_xml)
+    for robot in env.env.robots:  # the gripper's accumulated command starts at zero, as recorded
+        robot.gripper.current_action = np.zeros_like(robot.gripper.current_action)
+    env.sim.set_state_from_flattened(demo.states_at([0])[0])
+    env.sim.forward()
+    states = []
+    for action in actions:
+        states.append(env.sim.get_state().flatten())
+        env.step(action)
+    states.append(env.sim.get_state().flatten())
+    env.sim.forward()
+    return np.asarray(states), bool(env.env._check_success())
+
+
+@dataclass(frozen=True)
+class RetimeReport:
+    """What `retime_file` wrote: the file (None when nothing succeeded) and, per source demo, the
+    retimed demo's id or why it was dropped."""
+
+    path: Path | None
+    kept: tuple[str, ...]
+    dropped: tuple[str, ...]
+
+
+def _bddl(demos: DemoFile) -> Iterator[str]:
+    """A BDDL path for the file's task: the recorded one, or its stored text in a temporary file."""
+    source, text = demos.task()
+    if text is None:
+        yield source
+        return
+    with tempfile.TemporaryDirectory(prefix="aas-retime-") as folder:
+        path = Path(folder) / (Path(source).name if source.endswith(".bddl") else "task.bddl")
+        path.write_text(text, encoding="utf-8")
+        yield str(path)
+
+
+def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], timing: Timing) -> RetimeReport:
+    """Retime every demo of a generated file (each needs its ``segmentation``), re-simulate it, and
+    write the ones LIBERO still judges a success to ``out`` with the ground truth carried along
+    (``segmentation``) and the timing used (``timing``)."""
+    records: list[DemoRecord] = []
+    kept: list[str] = []
+    dropped: list[str] = []
+    with DemoFile(source) as demos:
+        attrs = demos.attrs
+        for bddl in _bddl(demos):
+            env, _ = recording_env(bddl)
+            try:
+                for k, demo in enumerate(demos):
+                    raw = demo.attrs.get("segmentation")
+                    if raw is None:
+                        dropped.append(f"{demo.demo_id}: no ground-truth segmentation")
+                        continue
+                    truth = Segmentation.from_data(raw, f"{source}:{demo.demo_id}")
+                    step_timing = Timing(timing.pauses, timing.pause_frames, timing.slow, timing.seed + k)
+                    # the last recorded action follows the last frame (zeros): the T - 1 before it move
+                    recorded = np.asarray(demo.dataset("actions"))[:-1]
+                    actions, index = retime(recorded, truth, step_timing)
+                    states, success = resimulate(env, demo, actions)
+                    if not success:
+                        dropped.append(f"{demo.demo_id}: LIBERO's check fails after retiming")
+                        continue
+                    demo_id = f"demo_{len(records)}"
+                    T = len(states)
+                    moved = carried(truth, index, T, demo_id)
+                    rewards = np.zeros(T)
+                    rewards[-1] = 1.0
+                    records.append(
+                        DemoRecord(
+                            states=states,
+                            actions=np.vstack([actions, np.zeros((1, actions.shape[1]))]),
+                            model_file=demo.model_xml,
+                            rewards=rewards,
+                            dones=rewards.astype(np.uint8),
+                            attrs={
+                                "success": True,
+                                "segmentation": moved.model_dump_json(),
+                                "source_demo": demo.demo_id,
+                                "timing": {
+                                    "pauses": step_timing.pauses,
+                                    "pause_frames": list(step_timing.pause_frames),
+                                    "slow": step_timing.slow,
+                                    "seed": step_timing.seed,
+                                },
+                            },
+                        )
+                    )
+                    kept.append(demo_id)
+            finally:
+                env.close()
+    if not records:
+        return RetimeReport(None, (), tuple(dropped))
+    keep = {k: v for k, v in attrs.items() if k in _FILE_ATTRS}
+    return RetimeReport(write_demo_file(out, records, attrs=keep), tuple(kept), tuple(dropped))

@@ -1,0 +1,104 @@
+"""Human timing put into scripted demos: pauses and slowed motion in the recorded actions, the
+ground truth carried through, and the state segmenter on the result (re-simulated in LIBERO)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from aas_plan.segments import compare
+from aas_plan.segments.model import Segment, Segmentation
+from aas_plan.sim import DemoFile
+from aas_plan.sim.retime import EDGE, Timing, carried, retime
+
+
+def _truth(*spans: tuple[int, int]) -> Segmentation:
+    segments = tuple(Segment(op="pick", args=(f"o{i}", "r"), start=a, end=b) for i, (a, b) in enumerate(spans))
+    return Segmentation(demo="demo_0", T=spans[-1][1] + 1, segments=segments)
+
+
+def _actions(n: int) -> np.ndarray:
+    out = np.zeros((n, 7))
+    out[:, 0] = np.where(np.arange(n) % 20 < 10, 1.0, 0.0)  # moving, then still, every 20 frames
+    out[:, 6] = np.where(np.arange(n) > n // 2, 1.0, -1.0)  # the gripper closes halfway
+    return out
+
+
+def test_pauses_fall_inside_steps_where_the_arm_was_still_and_keep_the_grip() -> None:
+    truth = _truth((0, 59), (60, 119), (120, 199))
+    actions = _actions(199)  # one fewer than the frames: the last frame follows the last action
+    out, index = retime(actions, truth, Timing(pauses=3, pause_frames=(10, 40), seed=3))
+    assert len(index) == 200 and np.all(np.diff(index) >= 1)
+    held = len(out) - len(actions)
+    assert 30 <= held <= 120
+    inserted = np.flatnonzero(np.diff(index) > 1) + 1  # frames a pause was put before
+    assert len(inserted) >= 1
+    for t in inserted:
+        seg = next(s for s in truth.segments if s.start <= t <= s.end)
+        assert seg.start + EDGE <= t <= seg.end - EDGE  # inside its step, away from the ends
+        assert np.linalg.norm(actions[t - 1, :3]) < 0.1  # where the arm was hardly moving
+        hold = out[index[t] - 1]
+        assert not hold[:6].any() and hold[6] == actions[t - 1, 6]  # still, the grip as it was
+    moved = carried(truth, index, len(out) + 1, "demo_0")
+    assert [s.start for s in moved.segments] == [int(index[s.start]) for s in truth.segments]
+    assert moved.segments[-1].end == len(out)
+
+
+def test_slowing_spreads_each_motion_over_more_frames() -> None:
+    truth = _truth((0, 99), (100, 199))
+    actions = _actions(199)
+    out, index = retime(actions, truth, Timing(slow=1.6))
+    assert abs(len(out) - 1.6 * len(actions)) <= 1
+    # the same motion in all: each command cut to 1/1.6, as often again
+    assert np.isclose(out[:, 0].sum(), actions[:, 0].sum(), rtol=0.01)
+    assert np.all(np.abs(out[:, 0]) <= 1.0 / 1.6 + 1e-9)
+    assert abs(index[100] - 160) <= 1
+
+
+def test_bad_timings_are_refused() -> None:
+    for bad in ({"pauses": -1}, {"pause_frames": (0, 3)}, {"pause_frames": (5, 2)}, {"slow": 0.5}):
+        with pytest.raises(ValueError):
+            Timing(**bad)  # type: ignore[arg-type]
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
+    generated: dict[str, Any], tmp_path: Path
+) -> None:
+    from aas_plan.bddl import load_bddl
+    from aas_plan.planning import plan
+    from aas_plan.segments.durations import DurationModel
+    from aas_plan.sim.retime import retime_file
+    from aas_plan.sim.segmenter import StateSegmenter
+
+    bddl, report = generated["bowl"]
+    same = retime_file(report.path, tmp_path / "same.hdf5", Timing())
+    assert len(same.kept) == 2
+    with DemoFile(report.path) as a, DemoFile(tmp_path / "same.hdf5") as b:
+        for first, again in zip(a, b, strict=True):  # retimed by nothing: the very same states
+            assert np.array_equal(np.asarray(first.states)[:, 1:], np.asarray(again.states)[:, 1:])
+    scene = load_bddl(bddl)
+    found = plan(scene)
+    kept = 0
+    for name, timing in (("pauses", Timing(pauses=3)), ("slow", Timing(slow=1.6))):
+        out = retime_file(report.path, tmp_path / f"{name}.hdf5", timing)
+        assert len(out.kept) + len(out.dropped) == 2
+        if out.path is None:
+            continue
+        with DemoFile(out.path) as demos:
+            for demo in demos:
+                truth = Segmentation.from_data(demo.attrs["segmentation"])
+                assert truth.T == demo.T
+                # the lengths are human ones now: Stage III takes any, the cut is the test
+                segmenter = StateSegmenter(durations=DurationModel.unbounded())
+                found_cut = segmenter.segment(demo, scene, found)  # type: ignore[arg-type]
+                assert isinstance(found_cut, Segmentation), found_cut
+                metrics = compare(found_cut, truth)
+                assert metrics.seq_acc == 1.0
+                assert metrics.iou >= 0.85, (name, found_cut, truth)
+                kept += 1
+    assert kept >= 2  # most retimed runs still succeed in LIBERO
