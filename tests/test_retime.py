@@ -16,7 +16,9 @@ from aas_plan.sim.retime import EDGE, Timing, carried, retime
 
 
 def _truth(*spans: tuple[int, int]) -> Segmentation:
-    segments = tuple(Segment(op="pick", args=(f"o{i}", "r"), start=a, end=b) for i, (a, b) in enumerate(spans))
+    segments = tuple(
+        Segment(op="pick", args=(f"o{i}", "r"), start=a, end=b) for i, (a, b) in enumerate(spans)
+    )
     return Segmentation(demo="demo_0", T=spans[-1][1] + 1, segments=segments)
 
 

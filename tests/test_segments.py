@@ -173,10 +173,11 @@ def test_duration_bounds_round_trip_and_bad_files_name_the_entry(tmp_path: Path)
     assert loaded.to_data() == model.to_data()
     assert DurationModel.unbounded().bounds("pick").contains(10_000)
     path.write_text('{"classes": {"pick": [30]}}')
-    with pytest.raises(ValueError, match=r"durations.json: classes.pick: expected \[min_frames, max_frames\]"):
+    expected = r"durations\.json: classes\.pick: expected \[min_frames, max_frames\]"
+    with pytest.raises(ValueError, match=expected):
         DurationModel.load(path)
     path.write_text('{"classes": {"juggle": [1, 2]}}')
-    with pytest.raises(ValueError, match="classes.juggle: unknown operator"):
+    with pytest.raises(ValueError, match=r"classes\.juggle: unknown operator"):
         DurationModel.load(path)
     path.write_text("{not json")
     with pytest.raises(ValueError, match="not a readable JSON file"):
