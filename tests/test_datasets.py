@@ -110,6 +110,17 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
     assert [e["op"] for e in entries] == ["open"]
     assert main(["batch", str(folder), "-o", str(tmp_path / "out")]) == 1
     assert len(read_manifest(tmp_path / "out" / "manifest.jsonl")) == 1  # resumed, not duplicated
+    # the duration bounds Stage III used (fitted to the folder: one demo is too few to move them)
+    from aas_plan.segments.durations import DurationModel
+
+    used = DurationModel.load(tmp_path / "out" / "durations.json")
+    assert used.bounds("open").contains(entries[0]["end"] - entries[0]["start"] + 1)
+    bounds = tmp_path / "bounds.json"
+    bounds.write_text('{"classes": {"open": [1, 5]}}')  # too short for any real opening
+    assert main(["batch", str(folder), "-o", str(tmp_path / "short"), "--durations", str(bounds)]) == 1
+    assert read_manifest(tmp_path / "short" / "manifest.jsonl") == []  # rejected by Stage III
+    bounds.write_text('{"classes": {"open": "soon"}}')
+    assert main(["batch", str(folder), "-o", str(tmp_path / "bad"), "--durations", str(bounds)]) == 2
 
 
 @pytest.mark.libero
