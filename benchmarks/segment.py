@@ -19,7 +19,9 @@ import json
 import sys
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 
 def main() -> None:
@@ -46,11 +48,8 @@ def main() -> None:
     files = [
         p for x in args.paths for p in (sorted(Path(x).glob("*.hdf5")) if Path(x).is_dir() else [Path(x)])
     ]
-    cached: dict[tuple[str, str], object] = {}
-    durations = DurationModel.load(args.durations) if args.durations else None
-    if args.fit:  # a first pass with no bounds; the fit learns from what it accepts
-        first = StateSegmenter(jitter=0, durations=DurationModel.unbounded())
-        accepted = []
+    def tasks() -> Iterator[tuple[Path, DemoFile, Any, Plan]]:
+        """Each non-empty file, open, with its task and plan."""
         for path in files:
             with DemoFile(path) as demos:
                 if not len(demos):
@@ -58,54 +57,59 @@ def main() -> None:
                 scene = parse_bddl(demos.attrs["bddl_file_content"], str(demos.attrs["bddl_file_name"]))
                 found = plan(scene)
                 assert isinstance(found, Plan)
-                for demo in demos:
-                    cues = step_cues(demo, scene, found)
-                    cached[(str(path), demo.demo_id)] = cues
-                    result = first.segment(demo, scene, found, cues=cues)
-                    if isinstance(result, Segmentation):
-                        accepted.append(result)
-        durations = DurationModel.from_schema().fit(accepted)
+                yield path, demos, scene, found
+
+    cached: dict[tuple[str, str], Any] = {}
+    seconds = 0.0  # the cues' evaluation (in the first pass, where there is one) and the segmenting
+    durations = DurationModel.load(args.durations) if args.durations else None
+    if args.fit:  # a first pass with no bounds; the fit learns from what it cuts
+        first = StateSegmenter(jitter=0, durations=DurationModel.unbounded())
+        cuts = []
+        for path, demos, scene, found in tasks():
+            for demo in demos:
+                start = time.perf_counter()
+                cues = step_cues(demo, scene, found)
+                seconds += time.perf_counter() - start
+                cached[(str(path), demo.demo_id)] = cues
+                result = first.segment(demo, scene, found, cues=cues)
+                if isinstance(result, Segmentation):
+                    cuts.append(result)
+        durations = DurationModel.from_schema().fit(cuts)
     pairs, stabilities, per_task, rejected = [], [], {}, []
     frames = 0
-    seconds = 0.0
     segmenter = StateSegmenter(jitter=args.jitter, durations=durations)
-    for path in files:
-        with DemoFile(path) as demos:
-            if not len(demos):
+    for path, demos, scene, found in tasks():
+        ok = 0
+        for demo in demos:
+            gold = Segmentation.from_data(demo.attrs["segmentation"], f"{path}:{demo.demo_id}")
+            start = time.perf_counter()
+            cues = cached.get((str(path), demo.demo_id))
+            if cues is None:
+                cues = step_cues(demo, scene, found, None, Replay.from_demo(demo, scene))
+            result = segmenter.segment(demo, scene, found, cues=cues)
+            seconds += time.perf_counter() - start
+            frames += demo.T
+            if not isinstance(result, Segmentation):
+                rejected.append(f"{path.stem}/{demo.demo_id}: {result}")
                 continue
-            scene = parse_bddl(demos.attrs["bddl_file_content"], str(demos.attrs["bddl_file_name"]))
-            found = plan(scene)
-            assert isinstance(found, Plan)
-            ok = 0
-            for demo in demos:
-                gold = Segmentation.from_data(demo.attrs["segmentation"], f"{path}:{demo.demo_id}")
-                start = time.perf_counter()
-                replay = Replay.from_demo(demo, scene)
-                cues = cached.get((str(path), demo.demo_id)) or step_cues(demo, scene, found, None, replay)
-                result = segmenter.segment(demo, scene, found, cues=cues)
-                seconds += time.perf_counter() - start
-                frames += demo.T
-                if not isinstance(result, Segmentation):
-                    rejected.append(f"{path.stem}/{demo.demo_id}: {result}")
-                    continue
-                metrics = compare(result, gold)
-                pairs.append(metrics)
-                ok += metrics.seq_acc == 1.0
-                # Stability@Jitter: keyframes every other frame, at jitter 0 and ±jitter
-                base = list(range(0, demo.T, 2))
-                ref = StateSegmenter(frames=base, jitter=0, durations=durations).segment(
-                    demo, scene, found, cues=cues
-                )
-                runs = [
-                    StateSegmenter(
-                        frames=jittered(base, args.jitter, demo.T, seed=s), jitter=0, durations=durations
-                    ).segment(demo, scene, found, cues=cues)
-                    for s in (1, 2, 3)
-                ]
-                runs = [r for r in runs if isinstance(r, Segmentation)]
-                if isinstance(ref, Segmentation) and runs:
-                    stabilities.append(stability_at_jitter(ref, runs))
-            per_task[path.stem] = {"demos": len(demos), "accepted_in_order": ok}
+            metrics = compare(result, gold)
+            pairs.append(metrics)
+            ok += metrics.seq_acc == 1.0
+            # Stability@Jitter: keyframes every other frame, at jitter 0 and ±jitter
+            base = list(range(0, demo.T, 2))
+            ref = StateSegmenter(frames=base, jitter=0, durations=durations).segment(
+                demo, scene, found, cues=cues
+            )
+            runs = [
+                StateSegmenter(
+                    frames=jittered(base, args.jitter, demo.T, seed=s), jitter=0, durations=durations
+                ).segment(demo, scene, found, cues=cues)
+                for s in (1, 2, 3)
+            ]
+            runs = [r for r in runs if isinstance(r, Segmentation)]
+            if isinstance(ref, Segmentation) and runs:
+                stabilities.append(stability_at_jitter(ref, runs))
+        per_task[path.stem] = {"demos": len(demos), "accepted_in_order": ok}
     total = sum(t["demos"] for t in per_task.values())
     accepted = sum(t["accepted_in_order"] for t in per_task.values())
     out = {

@@ -13,7 +13,7 @@ from aas_plan.domain.facts import Fact, Problem, scene_problem
 from aas_plan.options.control import Arm
 from aas_plan.options.geometry import Grasp, collision_geoms, geom_points, height_map, subtree
 from aas_plan.options.reach import Probe
-from aas_plan.sim.replay import Replay
+from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
 from aas_plan.sim.verify import SchemaFacts, observable_facts
 
 
@@ -47,13 +47,8 @@ class World:
         #: the steps after the running one (operator and arguments), for a policy that looks
         #: ahead: a pick of a bottle that the next step must lay down
         self.then: tuple[tuple[str, ...], ...] = ()
-        self.hand_geoms = {
-            int(g)
-            for g in range(model.ngeom)
-            if model.geom_bodyid[g] in self.arm.bodies
-            and "gripper0_"
-            in (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or "")
-        }
+        self._hand = hand_geoms(model)
+        self.hand_geoms = {int(g) for g in np.flatnonzero(self._hand)}
 
     def state(self) -> np.ndarray:
         """LIBERO's flattened state ``[time, qpos, qvel]`` of the live data."""
@@ -104,12 +99,7 @@ class World:
     def arm_clear(self) -> bool:
         """Nothing of the scene touches the gripper now (an option that lets go ends so)."""
         self.replay.set_state(self.state())
-        data, hand = self.replay.data, self.hand_geoms
-        for i in range(data.ncon):
-            g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
-            if (g1 in hand) != (g2 in hand):
-                return False
-        return True
+        return hand_clear(self.replay.data, self._hand)
 
     def set_down(self, name: str) -> bool:
         """Whether held object ``name`` has come down on something: it touches something other

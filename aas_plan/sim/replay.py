@@ -84,6 +84,19 @@ class TruthTable:
         }
 
 
+def hand_geoms(model: mujoco.MjModel, prefix: str = "gripper0_") -> np.ndarray:
+    """Whether each geom belongs to the gripper (robosuite's ``gripper0_`` bodies)."""
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
+    return np.isin(model.geom_bodyid, [b for b, name in enumerate(names) if name.startswith(prefix)])
+
+
+def hand_clear(data: mujoco.MjData, hand: np.ndarray) -> bool:
+    """Nothing but the gripper itself touches the gripper (``hand``: `hand_geoms`; the contacts
+    as last computed): an option that lets go has ended only so."""
+    g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
+    return not bool(np.any(hand[g1] != hand[g2]))
+
+
 def _descendants(model: mujoco.MjModel, root: int) -> set[int]:
     parents = model.body_parentid
     inside = {root}

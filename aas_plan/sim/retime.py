@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -159,7 +159,7 @@ def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], tim
                         dropped.append(f"{demo.demo_id}: no ground-truth segmentation")
                         continue
                     truth = Segmentation.from_data(raw, f"{source}:{demo.demo_id}")
-                    step_timing = Timing(timing.pauses, timing.pause_frames, timing.slow, timing.seed + k)
+                    step_timing = replace(timing, seed=timing.seed + k)
                     # the last recorded action follows the last frame (zeros): the T - 1 before it move
                     recorded = np.asarray(demo.dataset("actions"))[:-1]
                     actions, index = retime(recorded, truth, step_timing)
@@ -183,12 +183,7 @@ def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], tim
                                 "success": True,
                                 "segmentation": moved.model_dump_json(),
                                 "source_demo": demo.demo_id,
-                                "timing": {
-                                    "pauses": step_timing.pauses,
-                                    "pause_frames": list(step_timing.pause_frames),
-                                    "slow": step_timing.slow,
-                                    "seed": step_timing.seed,
-                                },
+                                "timing": asdict(step_timing),
                             },
                         )
                     )

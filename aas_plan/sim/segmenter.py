@@ -41,7 +41,7 @@ from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
-from aas_plan.sim.replay import Replay
+from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
 from aas_plan.sim.verify import SchemaFacts, bind, fact_text, literal_checks
 
 GRIP_SITE = "gripper0_grip_site"
@@ -122,7 +122,7 @@ def step_cues(
     chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
     checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
     lets_go = [schema.operator(step.op).lets_go for step in plan.steps]
-    hand = _hand_geoms(replay.model)
+    hand = hand_geoms(replay.model)
     for step in plan.steps:
         op = schema.operator(step.op)
         binding = bind(op, step.args, problem, static)
@@ -140,26 +140,11 @@ def step_cues(
             where[i] = replay.data.site_xpos[site]
         for k, (kind, index) in enumerate(spots):
             focus[k, i] = replay.data.site_xpos[index] if kind == "site" else replay.data.xpos[index]
-        clear = _clear(replay.data, hand)
+        clear = hand_clear(replay.data, hand)
         for k, (term, pre) in enumerate(checks):
             beta[k, i] = (clear or not lets_go[k]) and all(facts.holds(f) == v for f, v in term)
             pre_ok[k, i] = all(facts.holds(f, precondition=True) == v for f, v in pre)
     return StepCues(chosen, beta, pre_ok, where, focus)
-
-
-def _hand_geoms(model: mujoco.MjModel) -> np.ndarray:
-    """Whether each geom belongs to the gripper (robosuite's ``gripper0_`` bodies)."""
-    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
-    hand_bodies = [b for b, name in enumerate(names) if name.startswith("gripper0_")]
-    return np.isin(model.geom_bodyid, hand_bodies)
-
-
-def _clear(data: mujoco.MjData, hand: np.ndarray) -> bool:
-    """Nothing but the gripper itself touches the gripper (contacts as last computed)."""
-    if not data.ncon:
-        return True
-    g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
-    return not bool(np.any(hand[g1] != hand[g2]))
 
 
 def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
@@ -204,7 +189,7 @@ class StateSegmenter:
         """How many times slower than ``pace_speed`` the demo's grip site moves when it moves
         (the upper quartile of its speed), within 0.5–4: frame-based spans are scaled by it."""
         speed = cues.speed()
-        moving = speed[speed > 1e-3]
+        moving = speed[speed > MOVING]
         if not len(moving):
             return 1.0
         return float(np.clip(self.pace_speed / float(np.percentile(moving, 75)), 0.5, 4.0))
@@ -302,7 +287,7 @@ class StateSegmenter:
             op = schema.operator(step.op)
             checks = literal_checks(op.termination, bind(op, step.args, problem, static))
             failing = [("" if v else "not ") + fact_text(f) for f, v in checks if facts.holds(f) != v]
-            if op.lets_go and not _clear(replay.data, _hand_geoms(replay.model)):
+            if op.lets_go and not hand_clear(replay.data, hand_geoms(replay.model)):
                 failing.append("the hand still touches something")
             at = int(cues.frames[i])
             out.append(f"step {k} {step}: its effects do not hold at frame {at}: {'; '.join(failing)}")
