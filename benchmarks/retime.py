@@ -1,11 +1,13 @@
 """Human-timed variants of generated demos, for the segmenter benchmark (`benchmarks/segment.py`).
 
-    python benchmarks/retime.py DIR -o OUT [--variants pauses slow both] [--seed 0] [--workers 2]
+    python benchmarks/retime.py DIR -o OUT [--variants pauses slow both regrasp all] [--seed 0] [--workers 2]
 
 Each file of DIR (written by ``aas-plan generate`` or benchmarks/generate.py --out) is retimed
 per variant — ``pauses``: 3 holds of 10–40 frames inside random steps; ``slow``: every motion
-1.6× slower; ``both`` — re-simulated in LIBERO and kept where LIBERO still judges it a success,
-into OUT/<variant>/. Prints JSON: per variant, demos kept and dropped (with why).
+1.6× slower; ``both``; ``regrasp``: one grasp lifted a little, let slip and taken again; ``all``
+— re-simulated in LIBERO and kept where LIBERO still judges it a success, into OUT/<variant>/
+(a file already there is kept, so a stopped run resumes). Prints JSON: per variant, demos kept
+and dropped (with why).
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ VARIANTS = {
     "pauses": {"pauses": 3},
     "slow": {"slow": 1.6},
     "both": {"pauses": 3, "slow": 1.6},
+    "regrasp": {"regrasps": 1},
+    "all": {"pauses": 3, "slow": 1.6, "regrasps": 1},
 }
 
 
@@ -54,7 +58,11 @@ def main() -> None:
     jobs = []
     for variant in args.variants:
         (Path(args.out) / variant).mkdir(parents=True, exist_ok=True)
-        jobs += [(str(f), str(Path(args.out) / variant / f.name), variant, args.seed) for f in files]
+        jobs += [
+            (str(f), str(Path(args.out) / variant / f.name), variant, args.seed)
+            for f in files
+            if not (Path(args.out) / variant / f.name).exists()  # resumed: what is there stays
+        ]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(_one, jobs))
     out: dict[str, Any] = {}

@@ -64,7 +64,7 @@ def main() -> None:
     durations = DurationModel.load(args.durations) if args.durations else None
     if args.fit:  # a first pass with no bounds; the fit learns from what it cuts
         first = StateSegmenter(jitter=0, durations=DurationModel.unbounded())
-        cuts = []
+        cuts, names = [], []
         for path, demos, scene, found in tasks():
             for demo in demos:
                 start = time.perf_counter()
@@ -74,7 +74,8 @@ def main() -> None:
                 result = first.segment(demo, scene, found, cues=cues)
                 if isinstance(result, Segmentation):
                     cuts.append(result)
-        durations = DurationModel.from_schema().fit(cuts)
+                    names.append(scene.task_name)
+        durations = DurationModel.from_schema().fit(cuts, tasks=names)
     pairs, stabilities, per_task, rejected = [], [], {}, []
     frames = 0
     segmenter = StateSegmenter(jitter=args.jitter, durations=durations)

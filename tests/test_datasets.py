@@ -115,6 +115,8 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
 
     used = DurationModel.load(tmp_path / "out" / "durations.json")
     assert used.bounds("open").contains(entries[0]["end"] - entries[0]["start"] + 1)
+    bound = used.bounds("open", str(entries[0]["task"]))
+    assert entries[0]["bounds"] == [bound.min_frames, bound.max_frames]  # each row: what it was checked by
     bounds = tmp_path / "bounds.json"
     bounds.write_text('{"classes": {"open": [1, 5]}}')  # too short for any real opening
     assert main(["batch", str(folder), "-o", str(tmp_path / "short"), "--durations", str(bounds)]) == 1

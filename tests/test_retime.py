@@ -1,8 +1,9 @@
-"""Human timing put into scripted demos: pauses and slowed motion in the recorded actions, the
-ground truth carried through, and the state segmenter on the result (re-simulated in LIBERO)."""
+"""Human timing put into scripted demos: pauses, slowed motion and second grasps in the recorded
+actions, the ground truth carried through, and the state segmenter on the result (re-simulated in LIBERO)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -12,7 +13,7 @@ import pytest
 from aas_plan.segments import compare
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim import DemoFile
-from aas_plan.sim.retime import EDGE, Timing, carried, retime
+from aas_plan.sim.retime import EDGE, SETTLE, Timing, carried, retime
 
 
 def _truth(*spans: tuple[int, int]) -> Segmentation:
@@ -60,8 +61,37 @@ def test_slowing_spreads_each_motion_over_more_frames() -> None:
     assert abs(index[100] - 160) <= 1
 
 
+def test_a_second_attempt_lets_the_grasp_slip_and_takes_it_again_inside_the_step() -> None:
+    truth = _truth((0, 99), (100, 199))  # picks: the gripper closes at frame 100, in the second
+    actions = _actions(199)
+    out, index = retime(actions, truth, Timing(regrasps=1))
+    t = 100 + SETTLE  # where the attempt goes in: the fingers have shut
+    assert index[t] - index[t - 1] > 1 and np.array_equal(
+        np.diff(index)[np.arange(199) != t - 1], np.ones(198)
+    )
+    attempt = out[index[t - 1] + 1 : index[t]]
+    grip = attempt[:, 6]
+    assert grip[0] == 1.0 and grip[-1] == 1.0 and (grip == -1.0).any()  # held, let go, held again
+    first_open = int(np.argmax(grip < 0))
+    assert attempt[:first_open, 2].sum() > 0  # lifted before the slip
+    assert np.isclose(attempt[:, 2].sum(), 0.0)  # and back down where it was
+    assert not attempt[:, [0, 1, 3, 4, 5]].any()
+    moved = carried(truth, index, len(out) + 1, "demo_0")
+    assert moved.segments[1].start == 100 and moved.segments[1].end == len(out)  # inside its step
+    # a grasp with no room for an attempt before its step ends gets none
+    late = _truth((0, 99), (100, 100 + SETTLE), (101 + SETTLE, 199))
+    again, _ = retime(actions, late, Timing(regrasps=1))
+    assert len(again) == len(actions)
+
+
 def test_bad_timings_are_refused() -> None:
-    for bad in ({"pauses": -1}, {"pause_frames": (0, 3)}, {"pause_frames": (5, 2)}, {"slow": 0.5}):
+    for bad in (
+        {"pauses": -1},
+        {"regrasps": -1},
+        {"pause_frames": (0, 3)},
+        {"pause_frames": (5, 2)},
+        {"slow": 0.5},
+    ):
         with pytest.raises(ValueError):
             Timing(**bad)  # type: ignore[arg-type]
 
@@ -86,7 +116,8 @@ def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
     scene = load_bddl(bddl)
     found = plan(scene)
     kept = 0
-    for name, timing in (("pauses", Timing(pauses=3)), ("slow", Timing(slow=1.6))):
+    variants = (("pauses", Timing(pauses=3)), ("slow", Timing(slow=1.6)), ("regrasp", Timing(regrasps=1)))
+    for name, timing in variants:
         out = retime_file(report.path, tmp_path / f"{name}.hdf5", timing)
         assert len(out.kept) + len(out.dropped) == 2
         if out.path is None:
@@ -104,3 +135,27 @@ def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
                 assert metrics.iou >= 0.85, (name, found_cut, truth)
                 kept += 1
     assert kept >= 2  # most retimed runs still succeed in LIBERO
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_cli_perturb_writes_retimed_demos_and_never_overwrites_its_source(
+    generated: dict[str, Any], tmp_path: Path
+) -> None:
+    from aas_plan.cli import main
+
+    _, report = generated["bowl"]
+    out = tmp_path / "human.hdf5"
+    args = ["--pauses", "2", "--pause-frames", "10-20", "--slow", "1.3", "--regrasps", "1", "--seed", "4"]
+    assert main(["perturb", str(report.path), "-o", str(out), *args]) == 0
+    with DemoFile(out) as demos, DemoFile(report.path) as source:
+        assert len(demos) >= 1
+        for demo in demos:
+            timing = json.loads(demo.attrs["timing"])  # dicts are stored as JSON, as LIBERO does
+            assert timing["regrasps"] == 1 and timing["slow"] == 1.3 and timing["pause_frames"] == [10, 20]
+            original = next(d for d in source if d.demo_id == demo.attrs["source_demo"])
+            assert demo.T > 1.3 * (original.T - 1)  # slowed, and then held and tried again
+    before = out.read_bytes()
+    assert main(["perturb", str(out), "-o", str(out)]) == 2
+    assert out.read_bytes() == before
+    assert main(["perturb", str(tmp_path / "missing.hdf5"), "-o", str(tmp_path / "x.hdf5")]) == 2

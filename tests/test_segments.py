@@ -162,6 +162,21 @@ def test_duration_model_overrides_and_fit() -> None:
     assert stretched.bounds("open").min_frames == schema_open.min_frames
 
 
+def test_a_fit_with_tasks_gives_each_task_with_enough_samples_its_own_bounds() -> None:
+    quick = [segmentation((0, 49), (50, 50 + d), (51 + d, 90 + d)) for d in range(40, 50)]  # 10
+    slow = [segmentation((0, 49), (50, 150 + d), (151 + d, 190 + d)) for d in range(4)]  # 4: too few
+    data, tasks = [*quick, *slow], ["quick"] * 10 + ["slow"] * 4
+    fitted = DurationModel.from_schema().fit(data, quantiles=(0.0, 1.0), margin=0.0, tasks=tasks)
+    assert fitted.bounds("place_in", task="quick") == Duration(min_frames=41, max_frames=50)
+    assert fitted.bounds("place_in", task="slow") == fitted.bounds("place_in")  # the class's
+    assert fitted.bounds("place_in") == Duration(min_frames=41, max_frames=104)
+    assert validate(data[-1], PLAN, fitted, task="slow").accepted
+    assert not validate(data[-1], PLAN, fitted, task="quick").accepted  # too long for that task
+    assert DurationModel.from_data(fitted.to_data()).to_data() == fitted.to_data()
+    with pytest.raises(ValueError, match="3 tasks given for 14 segmentations"):
+        DurationModel.from_schema().fit(data, tasks=tasks[:3])
+
+
 def test_duration_bounds_round_trip_and_bad_files_name_the_entry(tmp_path: Path) -> None:
     model = DurationModel.from_schema().with_class("pick", Duration(min_frames=25, max_frames=300))
     model = model.with_task("kitchen", "place_in", Duration(min_frames=40, max_frames=60))

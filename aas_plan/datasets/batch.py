@@ -1,8 +1,9 @@
 """Plan → segment → validate → verify → export over every demonstration file of a folder, in
 worker processes or on a Ray cluster. A file that cannot be read is reported and skipped; the batch
 goes on. Stage III's duration bounds are fitted to the folder first (a pass that only segments,
-with no bounds: `DurationModel.fit` on what it cuts), unless bounds are given; the bounds used
-are written beside the dataset (``durations.json``)."""
+with no bounds: `DurationModel.fit` on what it cuts, per class and per task), unless bounds are
+given; the bounds used are written beside the dataset (``durations.json``) and each manifest
+row records its segment's."""
 
 from __future__ import annotations
 
@@ -89,9 +90,9 @@ def _slice(path: str, bounds: dict[str, Any] | None = None) -> SliceResult | str
             return f"{type(err).__name__}: {err}"
 
 
-def _cut(path: str, bounds: dict[str, Any] | None = None) -> list[Segmentation] | str:
-    """The first pass over one file: its demos segmented with no duration bounds (what the
-    predicates cut), for the fit; an error comes back as its message."""
+def _cut(path: str, bounds: dict[str, Any] | None = None) -> tuple[str, list[Segmentation]] | str:
+    """The first pass over one file: its task and its demos segmented with no duration bounds
+    (what the predicates cut), for the fit; an error comes back as its message."""
     import warnings
 
     del bounds  # the same call shape as `_slice`
@@ -105,7 +106,7 @@ def _cut(path: str, bounds: dict[str, Any] | None = None) -> list[Segmentation] 
                 if isinstance(found, NoPlan):
                     return f"{scene.task_name}: no plan: {found.message}"
                 cuts = (segmenter.segment(demo, scene, found) for demo in demos)
-                return [c for c in cuts if isinstance(c, Segmentation)]
+                return scene.task_name, [c for c in cuts if isinstance(c, Segmentation)]
         except Exception as err:
             return f"{type(err).__name__}: {err}"
 
@@ -194,8 +195,10 @@ def run_batch(
     run = _on_ray if backend == "ray" else _in_processes
     start = time.perf_counter()
     if durations is None:
-        cuts = [c for _, found in run(files, workers, _cut) if not isinstance(found, str) for c in found]
-        durations = DurationModel.from_schema().fit(cuts)
+        per_file = [found for _, found in run(files, workers, _cut) if not isinstance(found, str)]
+        cuts = [c for _, found in per_file for c in found]
+        tasks = [task for task, found in per_file for _ in found]
+        durations = DurationModel.from_schema().fit(cuts, tasks=tasks)
     report.durations = durations.to_data()
     for path, result in run(files, workers, _slice, report.durations):
         done[path] = result

@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict
 
 from aas_plan.bddl import Scene, load_bddl, parse_bddl
 from aas_plan.planning import NoPlan, plan
+from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import DemoFile, DemoFileError
 from aas_plan.sim.replay import Replay
@@ -35,6 +36,7 @@ class AtomicSegment(BaseModel):
     confidence: float
     verified: bool  # preconditions held at ``start`` and effects at ``end`` on the replayed states
     failing: tuple[str, ...] = ()  # the atoms that did not, if any
+    bounds: tuple[int, int] | None = None  # the duration bounds Stage III checked it against
 
     @property
     def key(self) -> str:
@@ -76,6 +78,7 @@ def slice_file(
     rejected gives no segments; with ``verified_only``, a segment whose own pre/postconditions
     fail on the replayed states is left out (and listed in ``left_out`` as ``demo_i/k``)."""
     segmenter = segmenter or StateSegmenter()
+    durations = segmenter.durations or DurationModel.from_schema()
     result = SliceResult(os.fspath(path))
     with DemoFile(path) as demos:
         scene = demo_scene(demos, bddl)
@@ -98,6 +101,7 @@ def slice_file(
                 if verified_only and failing[i]:
                     result.left_out[f"{demo.demo_id}/{i}"] = (f"{step}: not verified", *failing[i])
                     continue
+                bound = durations.bounds(s.op, scene.task_name)
                 result.segments.append(
                     AtomicSegment(
                         source=result.source,
@@ -112,6 +116,7 @@ def slice_file(
                         confidence=s.confidence,
                         verified=not failing[i],
                         failing=failing[i],
+                        bounds=(bound.min_frames, bound.max_frames),
                     )
                 )
     return result

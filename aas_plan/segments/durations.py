@@ -72,21 +72,31 @@ class DurationModel:
         quantiles: tuple[float, float] = (0.02, 0.98),
         min_samples: int = 5,
         margin: float = 0.25,
+        tasks: Iterable[str | None] | None = None,
     ) -> DurationModel:
         """Class bounds from data: the given quantiles of each class's durations, widened by
         ``margin`` (a share: the low bound times 1 − margin, the high one times 1 + margin). A
         class with fewer than ``min_samples`` segments keeps its current bounds, stretched as the
         data's are (the same quantiles of every segment's duration over its class's current
         bounds: a dataset twice as slow as the schema is so for every class) and widened to take
-        what of it was seen, with the margin."""
+        what of it was seen, with the margin. With ``tasks`` (each segmentation's task, in order),
+        a class with ``min_samples`` segments in one task also gets that task's own bounds, the
+        same way (a task's picks may be longer than most: a bowl taken from a drawer)."""
         lo_q, hi_q = quantiles
         if not 0.0 <= lo_q < hi_q <= 1.0:
             raise ValueError(f"quantiles must satisfy 0 <= low < high <= 1, got {quantiles}")
         if not 0.0 <= margin < 1.0:
             raise ValueError(f"margin must lie in [0, 1), got {margin}")
+        cuts = list(segmentations)
+        names = list(tasks) if tasks is not None else [None] * len(cuts)
+        if len(names) != len(cuts):
+            raise ValueError(f"{len(names)} tasks given for {len(cuts)} segmentations")
         samples: dict[str, list[int]] = {}
-        for seg in (s for sg in segmentations for s in sg.segments):
+        per_task: dict[tuple[str, str], list[int]] = {}
+        for task, seg in ((t, s) for t, sg in zip(names, cuts, strict=True) for s in sg.segments):
             samples.setdefault(seg.op, []).append(seg.duration)
+            if task is not None:
+                per_task.setdefault((task, seg.op), []).append(seg.duration)
         known = [
             (op, d) for op, ds in samples.items() if op in self.defaults or op in self.classes for d in ds
         ]
@@ -97,6 +107,11 @@ class DurationModel:
             if len(known) >= min_samples
             else (1.0, 1.0)
         )
+
+        def widened(lo: float, hi: float) -> Duration:
+            low = max(1, int(np.floor(lo * (1 - margin))))
+            return Duration(min_frames=low, max_frames=max(low, int(np.ceil(hi * (1 + margin)))))
+
         classes = dict(self.classes)
         for op in {*self.defaults, *samples}:
             values = samples.get(op, [])
@@ -108,9 +123,13 @@ class DurationModel:
                 hi = max([self.bounds(op).max_frames * stretch[1], *values])
             else:
                 continue
-            low = max(1, int(np.floor(lo * (1 - margin))))
-            classes[op] = Duration(min_frames=low, max_frames=max(low, int(np.ceil(hi * (1 + margin)))))
-        return DurationModel(self.defaults, classes, self.tasks)
+            classes[op] = widened(lo, hi)
+        fitted = {t: dict(ops) for t, ops in self.tasks.items()}
+        for (task, op), values in sorted(per_task.items()):
+            if len(values) >= min_samples and (op in self.defaults or op in classes):
+                lo, hi = np.quantile(np.asarray(values, dtype=float), [lo_q, hi_q])
+                fitted.setdefault(task, {})[op] = widened(lo, hi)
+        return DurationModel(self.defaults, classes, fitted)
 
     def to_data(self) -> dict[str, Any]:
         """The bounds that apply, per class (and per task where overridden), as plain data."""

@@ -1,12 +1,14 @@
-"""Human timing for scripted demos: pauses and slowed motion put into a demo's recorded actions,
-re-simulated in LIBERO (the ``libero`` extra) and kept only where LIBERO still judges the task
-done, with the ground-truth segmentation carried through the inserted frames.
+"""Human timing for scripted demos: pauses, slowed motion and second attempts at a grasp put into
+a demo's recorded actions, re-simulated in LIBERO (the ``libero`` extra) and kept only where
+LIBERO still judges the task done, with the ground-truth segmentation carried through the
+inserted frames.
 
 LIBERO's human demos are slower than the scripted ones, with holds and uneven speed; their files
 are not at hand, so this is how the segmenter is tested on such timing. A pause holds the pose
 (a zero OSC delta, the gripper command kept) and always falls inside a step, away from its ends,
 so it stays in that step's segment; slowing by ``slow`` spreads each action's motion over
-``slow`` times as many frames.
+``slow`` times as many frames. A second attempt comes just after a grasp closes: the hand lifts
+the thing a little, lets it slip, goes back down and takes it again, all inside the grasping step.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import Demo, DemoFile, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import recording_env
@@ -27,27 +30,64 @@ from aas_plan.sim.libero_env import recording_env
 EDGE = 8  # a pause starts at least this many frames inside its step's segment
 CALM = 0.1  # and where the arm was hardly moving (the position command's size, of at most 1)
 MOTION = slice(0, 6)  # an OSC_POSE action's position and rotation deltas; the last is the gripper
+SETTLE = 8  # frames after a grasp's close command before a second attempt starts (fingers shut)
+SHUT = 12  # frames a second attempt gives the fingers to open, and then to close
+LIFT = (8, 0.3)  # a slipping attempt lifts for 8 frames at this z command, then lets go
 _FILE_ATTRS = ("problem_info", "env_args", "bddl_file_name", "bddl_file_content", "plan", "generator")
 
 
 @dataclass(frozen=True)
 class Timing:
     """How to retime a demo: ``pauses`` holds of ``pause_frames`` (low, high) frames each, at
-    random points inside random steps, and every motion slowed ``slow`` times (1: as recorded)."""
+    random points inside random steps, every motion slowed ``slow`` times (1: as recorded), and
+    ``regrasps`` grasping steps (chosen at random) given a slip and a second grasp."""
 
     pauses: int = 0
     pause_frames: tuple[int, int] = (10, 40)
     slow: float = 1.0
+    regrasps: int = 0
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.pauses < 0:
-            raise ValueError(f"pauses must be 0 or more, got {self.pauses}")
+        if self.pauses < 0 or self.regrasps < 0:
+            raise ValueError(f"pauses and regrasps must be 0 or more, got {self.pauses}, {self.regrasps}")
         low, high = self.pause_frames
         if not 1 <= low <= high:
             raise ValueError(f"pause_frames must be 1 <= low <= high, got {self.pause_frames}")
         if self.slow < 1.0:
             raise ValueError(f"slow must be 1 or more (a stretch), got {self.slow}")
+
+
+def _second_attempt(width: int) -> list[np.ndarray]:
+    """The actions of a slip and a second grasp, from a closed grasp: lift, let go, go back
+    down, close again (the position held at the end of it)."""
+    frames, up = LIFT
+
+    def row(z: float, grip: float) -> np.ndarray:
+        out = np.zeros(width)
+        out[2], out[-1] = z, grip
+        return out
+
+    return (
+        [row(up, 1.0)] * frames + [row(0.0, -1.0)] * SHUT + [row(-up, -1.0)] * frames + [row(0.0, 1.0)] * SHUT
+    )
+
+
+def _grasp_closes(actions: np.ndarray, truth: Segmentation) -> list[int]:
+    """Per grasping step (its operator adds ``grasped``), the first frame inside its segment where
+    the gripper command turns to closing, when a second attempt fits after it inside the step."""
+    grasping = {op.name for op in LIBERO_SCHEMA.operators if any(x.predicate == "grasped" for x in op.add)}
+    grip = actions[:, -1]
+    out = []
+    for seg in truth.segments:
+        if seg.op not in grasping:
+            continue
+        closes = [
+            t for t in range(max(seg.start, 1), min(seg.end, len(actions))) if grip[t] > 0 >= grip[t - 1]
+        ]
+        if closes and closes[0] + SETTLE < seg.end:
+            out.append(closes[0] + SETTLE)
+    return out
 
 
 def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
@@ -56,7 +96,7 @@ def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np
     ``index[s]``; the last frame, after the last action, is ``index[-1]``)."""
     actions = np.asarray(actions, dtype=float)
     rng = np.random.default_rng(timing.seed)
-    holds: dict[int, int] = {}  # recorded frame -> frames held before it
+    inserted: dict[int, list[np.ndarray]] = {}  # recorded frame -> actions put in before it
     # OSC takes each command from where the hand is, so a hold while it lags behind a fast move
     # would shift all that follows: pauses come where it was hardly moving (as a person hesitates
     # before a grasp or a release), inside a step
@@ -69,15 +109,17 @@ def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np
         at_calm = chosen[int(rng.integers(len(chosen)))]
         at = at_calm[int(rng.integers(len(at_calm)))]
         low, high = timing.pause_frames
-        holds[at] = holds.get(at, 0) + int(rng.integers(low, high + 1))
+        hold = np.zeros(actions.shape[1])
+        hold[MOTION.stop :] = actions[at - 1][MOTION.stop :] if at else actions[at][MOTION.stop :]
+        inserted.setdefault(at, []).extend([hold] * int(rng.integers(low, high + 1)))
+    grasps = _grasp_closes(actions, truth)
+    for at in rng.permutation(grasps)[: timing.regrasps]:
+        inserted.setdefault(int(at), []).extend(_second_attempt(actions.shape[1]))
     out: list[np.ndarray] = []
     index = np.zeros(len(actions) + 1, dtype=int)
     owed = 0.0  # frames of slowed motion carried over, so the stretch is exact on average
     for t, action in enumerate(actions):
-        if t in holds:
-            hold = np.zeros_like(action)
-            hold[MOTION.stop :] = actions[t - 1][MOTION.stop :] if t else action[MOTION.stop :]
-            out.extend([hold] * holds[t])
+        out.extend(inserted.get(t, []))
         index[t] = len(out)
         owed += timing.slow
         n = max(1, int(np.floor(owed)))

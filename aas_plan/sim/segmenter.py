@@ -69,6 +69,13 @@ class StepCues:
             self.frames[rows], self.beta[:, rows], self.pre[:, rows], self.where[rows], self.focus[:, rows]
         )
 
+    def position(self, times: np.ndarray) -> np.ndarray:
+        """The grip site at (fractional) frames ``times``, linearly between evaluated frames: the
+        cues below are read over spans of frames, not of evaluated frames, so which frames were
+        evaluated (keyframes, jittered or not) hardly changes them."""
+        t = np.clip(np.asarray(times, dtype=float), self.frames[0], self.frames[-1])
+        return np.stack([np.interp(t, self.frames, self.where[:, a]) for a in range(3)], axis=1)
+
     def speed(self) -> np.ndarray:
         """The grip site's speed (m per frame) leaving each evaluated frame."""
         out = np.zeros(len(self.frames))
@@ -78,31 +85,28 @@ class StepCues:
             out[-1] = out[-2]
         return out
 
-    def heading(self, span: int = 4, min_move: float = 0.01) -> np.ndarray:
+    def heading(self, span: float = 4, min_move: float = 0.01) -> np.ndarray:
         """(K, n): how straight the grip site heads for each step's focus over the next ``span``
-        evaluated frames (cosine of the horizontal motion and the direction to the focus; 0 when
-        it hardly moves sideways). A step's own motion starts where this rises."""
-        n = len(self.frames)
-        out = np.zeros((len(self.focus), n))
-        for i in range(n - 1):
-            j = min(i + span, n - 1)
-            move = (self.where[j] - self.where[i])[:2]
-            if float(np.linalg.norm(move)) < min_move:
-                continue
-            to = self.focus[:, i, :2] - self.where[i, :2]
-            norms = np.linalg.norm(to, axis=1) * np.linalg.norm(move)
-            out[:, i] = np.where(norms > 1e-9, to @ move / np.maximum(norms, 1e-9), 0.0)
-        return out
+        frames (cosine of the horizontal motion and the direction to the focus; 0 when it hardly
+        moves sideways). A step's own motion starts where this rises."""
+        f = self.frames.astype(float)
+        move = (self.position(f + span) - self.where)[:, :2]
+        to = self.focus[:, :, :2] - self.where[None, :, :2]
+        lengths = np.linalg.norm(move, axis=1)
+        norms = np.linalg.norm(to, axis=2) * lengths[None, :]
+        cosine = np.einsum("kni,ni->kn", to, move) / np.maximum(norms, 1e-9)
+        return np.where((norms > 1e-9) & (lengths >= min_move)[None, :], cosine, 0.0)
 
-    def turn(self, span: int = 3) -> np.ndarray:
-        """0 where the grip site keeps its heading through a frame, 1 where it reverses."""
-        out = np.full(len(self.frames), 0.5)
-        for i in range(span, len(self.frames) - span):
-            before, after = self.where[i] - self.where[i - span], self.where[i + span] - self.where[i]
-            norm = float(np.linalg.norm(before) * np.linalg.norm(after))
-            if norm > 1e-10:
-                out[i] = (1.0 - float(before @ after) / norm) / 2
-        return out
+    def turn(self, span: float = 3) -> np.ndarray:
+        """0 where the grip site keeps its heading through a frame (over ``span`` frames either
+        side), 1 where it reverses; 0.5 near the ends or where it stands."""
+        f = self.frames.astype(float)
+        before = self.where - self.position(f - span)
+        after = self.position(f + span) - self.where
+        norm = np.linalg.norm(before, axis=1) * np.linalg.norm(after, axis=1)
+        inside = (f - span >= f[0]) & (f + span <= f[-1]) & (norm > 1e-10)
+        cosine = np.einsum("ni,ni->n", before, after) / np.maximum(norm, 1e-10)
+        return np.where(inside, (1.0 - cosine) / 2, 0.5)
 
 
 def step_cues(
@@ -180,7 +184,8 @@ class StateSegmenter:
     pause: float = 0.5  # C
     late: float = 2.0  # D
     approach: float = 2.0  # E: the next step's motion should start at the boundary
-    heading_span: int = 3
+    heading_span: float = 3.0  # frames at pace 1: the spans the motion cues are read over
+    turn_span: float = 3.0
     min_move: float = 0.005
     v_ref: float = 0.01
     pace_speed: float = 0.012  # m/frame: the brisk speed (upper quartile) of a demo at pace 1
@@ -194,13 +199,16 @@ class StateSegmenter:
             return 1.0
         return float(np.clip(self.pace_speed / float(np.percentile(moving, 75)), 0.5, 4.0))
 
-    def cut(self, cues: StepCues, plan: Plan, T: int, task: str | None = None) -> list[int]:
-        """The start frame of each step (the first is 0), by dynamic programming over the cues."""
+    def cut(
+        self, cues: StepCues, plan: Plan, T: int, task: str | None = None, pace: float | None = None
+    ) -> list[int]:
+        """The start frame of each step (the first is 0), by dynamic programming over the cues;
+        ``pace`` is the demo's (`pace`; by default read off these cues)."""
         prior = self.prior or DurationModel.from_schema()
         f, K, n = cues.frames.astype(int), len(plan.steps), len(cues.frames)
         if n < K:
             raise ValueError(f"{n} evaluated frames cannot hold {K} steps")
-        pace = self.pace(cues)
+        pace = self.pace(cues) if pace is None else pace
         speed = cues.speed()
         # time as the cues count it: the frames in which the grip site moves, at pace 1 (a pause
         # adds none, slow motion no more than brisk)
@@ -210,9 +218,9 @@ class StateSegmenter:
         held = np.zeros((K, n))
         for i in range(1, n):
             held[:, i] = np.where(cues.beta[:, i], held[:, i - 1] + moving[i - 1], 0.0)
-        span = max(1, round(3 * pace))
-        calm = np.minimum(speed * pace / self.v_ref, 3.0) / 3.0 + (1.0 - cues.turn(span))  # low: a boundary
-        heading = cues.heading(max(1, round(self.heading_span * pace)), self.min_move)
+        turn = cues.turn(self.turn_span * pace)
+        calm = np.minimum(speed * pace / self.v_ref, 3.0) / 3.0 + (1.0 - turn)  # low: a boundary
+        heading = cues.heading(self.heading_span * pace, self.min_move)
         best = np.full((K, n), np.inf)
         back = np.zeros((K, n), dtype=int)
         for k in range(K):
@@ -243,10 +251,12 @@ class StateSegmenter:
             j = i - 1
         return out
 
-    def _run(self, cues: StepCues, demo: Demo, scene: Scene, plan: Plan) -> Segmentation | Rejection:
+    def _run(
+        self, cues: StepCues, demo: Demo, scene: Scene, plan: Plan, pace: float
+    ) -> Segmentation | Rejection:
         """One segmentation on the given cues, each segment scored by how well its β and
         preconditions hold at its ends."""
-        starts = self.cut(cues, plan, demo.T, scene.task_name)
+        starts = self.cut(cues, plan, demo.T, scene.task_name, pace)
         ends = [*(s - 1 for s in starts[1:]), demo.T - 1]
         segments = []
         for k, (step, s, e) in enumerate(zip(plan.steps, starts, ends, strict=True)):
@@ -302,7 +312,8 @@ class StateSegmenter:
         durations = self.durations or DurationModel.from_schema()
         cues = cues or step_cues(demo, scene, plan, None, replay)
         main = cues.at(self.frames) if self.frames is not None else cues
-        result = self._run(main, demo, scene, plan)
+        pace = self.pace(cues)  # the demo's, on every frame evaluated, whatever the keyframes
+        result = self._run(main, demo, scene, plan, pace)
         if isinstance(result, Rejection):
             return result
         unmet = self._unmet(result, main, demo, scene, plan, replay)
@@ -314,7 +325,7 @@ class StateSegmenter:
         runs = []
         for seed in range(self.jitter_runs if self.jitter else 0):
             moved = jittered([int(x) for x in main.frames], self.jitter, demo.T, seed=seed + 1)
-            run = self._run(cues.at(moved), demo, scene, plan)
+            run = self._run(cues.at(moved), demo, scene, plan, pace)
             if isinstance(run, Segmentation):
                 runs.append(run)
         return with_confidence(result, jittered=runs, durations=durations, task=scene.task_name)
