@@ -145,6 +145,9 @@ def _write_texts(args: argparse.Namespace, suffix: str) -> int:
     except ValueError as err:  # SceneError: a category the catalog lacks; or a goal with or/not
         _print_err(f"{args.file}: error: {err}")
         return EXIT_BAD_INPUT
+    if not args.output:  # both to stdout, the domain first, each headed by a comment
+        sys.stdout.write(f"; domain.{suffix}\n{domain}\n; problem.{suffix}\n{problem}")
+        return EXIT_OK
     out = Path(args.output)
     for name, text in (("domain", domain), ("problem", problem)):
         write_text_atomic(out / f"{name}.{suffix}", text)
@@ -189,7 +192,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if isinstance(result, NoPlan):
         _print_err(f"{args.file}: no plan: {result.message}")
         return EXIT_NO_PLAN
-    if args.json or args.output:
+    form = "json" if args.json else args.format or ("json" if args.output else "text")
+    if form == "text" and args.output:
+        _print_err("aas-plan plan: error: -o writes --format json or pddl, not text")
+        return EXIT_BAD_INPUT
+    if form == "pddl":
+        text = result.pddl_text()
+        if args.output:
+            write_text_atomic(args.output, text)
+            print(f"wrote {args.output}")
+        else:
+            sys.stdout.write(text)
+        return EXIT_OK if result.valid else EXIT_NO_PLAN
+    if form == "json":
         _emit_json(result.to_json_dict(), args.output)
         return EXIT_OK
     steps = f"{len(result)} step{'' if len(result) == 1 else 's'}"
@@ -398,6 +413,58 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return EXIT_OK if report.successes else EXIT_REJECTED
 
 
+def _stretch(text: str) -> float:
+    """An argparse type: a slow-down factor, 1 or more."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value >= 1.0:
+        raise argparse.ArgumentTypeError(f"expected 1 or more (1.6: motion 1.6x slower), got {value}")
+    return value
+
+
+def _frame_range(text: str) -> tuple[int, int]:
+    """An argparse type: ``LOW-HIGH`` frames (or one number), 1 <= LOW <= HIGH."""
+    low, _, high = text.partition("-")
+    try:
+        span = (int(low), int(high or low))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected LOW-HIGH frames (10-40), got {text!r}") from None
+    if not 1 <= span[0] <= span[1]:
+        raise argparse.ArgumentTypeError(f"expected 1 <= LOW <= HIGH, got {text!r}")
+    return span
+
+
+def cmd_perturb(args: argparse.Namespace) -> int:
+    """``aas-plan perturb DEMO.hdf5 -o OUT.hdf5 --pauses 3 --slow 1.6 --regrasps 1``: human timing
+    put into generated demos, re-simulated in LIBERO, kept where LIBERO still judges success."""
+    if Path(args.output).resolve() == Path(args.demo_file).resolve():
+        _print_err(f"{args.output}: error: the output would overwrite the demos it is made from")
+        return EXIT_BAD_INPUT
+    try:
+        from aas_plan.sim.retime import Timing, retime_file
+
+        timing = Timing(
+            pauses=args.pauses,
+            pause_frames=args.pause_frames,
+            slow=args.slow,
+            regrasps=args.regrasps,
+            seed=args.seed,
+        )
+        report = retime_file(args.demo_file, args.output, timing)
+    except (DemoFileError, SimError, ImportError) as err:
+        _print_err(f"error: {err}")
+        return EXIT_BAD_INPUT
+    for why in report.dropped:
+        print(f"  dropped {why}")
+    if report.path is None:
+        _print_err(f"{args.demo_file}: no demo is left a success after retiming; nothing written")
+        return EXIT_REJECTED
+    print(f"{len(report.kept)} demos kept, {len(report.dropped)} dropped; wrote {report.path}")
+    return EXIT_OK
+
+
 def cmd_segment(args: argparse.Namespace) -> int:
     """``aas-plan segment DEMO.hdf5 [--bddl FILE] --json``: segment demos from replayed states."""
     from aas_plan.sim.segmenter import StateSegmenter
@@ -517,14 +584,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hddl", action="store_true", help="the HDDL domain (schema + HTN methods)")
     p.set_defaults(run=cmd_domain)
 
-    p = sub.add_parser("hddl", help="write domain.hddl and problem.hddl for a task")
+    p = sub.add_parser("hddl", help="domain.hddl and problem.hddl for a task (printed, or written to DIR)")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    p.add_argument("-o", "--output", metavar="DIR", help="write both files here (default: print them)")
     p.set_defaults(run=cmd_hddl)
 
-    p = sub.add_parser("pddl", help="write domain.pddl and problem.pddl for a task")
+    p = sub.add_parser("pddl", help="domain.pddl and problem.pddl for a task (printed, or written to DIR)")
     p.add_argument("file", metavar="FILE")
-    p.add_argument("-o", "--output", metavar="DIR", required=True)
+    p.add_argument("-o", "--output", metavar="DIR", help="write both files here (default: print them)")
     p.set_defaults(run=cmd_pddl)
 
     p = sub.add_parser("plan", help="plan a task as atomic steps")
@@ -532,8 +599,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default), 'htn' or 'up:<engine>'")
     p.add_argument("--tree", action="store_true", help="with --planner htn: print the task tree")
     p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
-    p.add_argument("--json", action="store_true", help="print the plan as JSON")
-    p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan's JSON here")
+    p.add_argument("--json", action="store_true", help="print the plan as JSON (--format json)")
+    p.add_argument(
+        "--format",
+        choices=("text", "json", "pddl"),
+        help="text (default), json (reads back: Plan.from_json_dict), or pddl: the IPC plan format"
+        " with every action's full arguments, for VAL or UP against `aas-plan pddl`'s files",
+    )
+    p.add_argument("-o", "--output", metavar="FILE", help="write the plan here (JSON unless --format pddl)")
     p.set_defaults(run=cmd_plan)
 
     p = sub.add_parser("validate", help="Stage III: check a segmentation against its plan")
@@ -591,6 +664,29 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"how often a rollout may plan again from what it observes (default {MAX_RECOVERIES})",
     )
     p.set_defaults(run=cmd_generate)
+
+    p = sub.add_parser(
+        "perturb",
+        help="human timing (pauses, slow motion, second grasps) put into generated demos, re-simulated",
+    )
+    p.add_argument("demo_file", metavar="DEMO.hdf5", help="demos with ground truth (aas-plan generate)")
+    p.add_argument("-o", "--output", metavar="OUT.hdf5", required=True)
+    p.add_argument("--pauses", type=_non_negative, default=0, help="holds put inside steps (default 0)")
+    p.add_argument(
+        "--pause-frames",
+        type=_frame_range,
+        default=(10, 40),
+        metavar="LOW-HIGH",
+        help="how long each hold is, in frames (default 10-40)",
+    )
+    p.add_argument(
+        "--slow", type=_stretch, default=1.0, help="every motion this many times slower (default 1)"
+    )
+    p.add_argument(
+        "--regrasps", type=_non_negative, default=0, help="grasps let slip and taken again (default 0)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="where the pauses and regrasps go (default 0)")
+    p.set_defaults(run=cmd_perturb)
 
     p = sub.add_parser("segment", help="segment demos into the plan's steps from replayed states (no VLM)")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
