@@ -4,8 +4,9 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 CORE   := $(VENV)/.installed-core
+DEMO   := $(VENV)/.installed-demo
 TEST   := $(VENV)/.installed-test
-TASK   ?= bddl/kitchen_bowl_in_drawer.bddl
+TASK   ?= bddl/kitchen_moka_pot_on_stove.bddl
 
 .PHONY: demo test lint typecheck pytest bench clean osmesa
 
@@ -17,11 +18,16 @@ $(CORE): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
-$(TEST): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames,ray,notebooks]'
+$(DEMO): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[libero]'
 	touch $@ $(CORE)
 
-demo: $(CORE)
+$(TEST): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames,ray,notebooks]'
+	touch $@ $(CORE) $(DEMO)
+
+# The whole method on one task: plan, one demonstration in LIBERO, its segments and their checks.
+demo: $(DEMO)
 	$(BIN)/python examples/demo.py $(TASK)
 
 lint: $(TEST)

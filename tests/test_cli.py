@@ -95,13 +95,51 @@ def test_plan_command(capsys: pytest.CaptureFixture[str]) -> None:
     )
     assert main(["plan", str(TASK), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"task", "language", "planner", "steps", "valid"}
+    assert set(data) == {"task", "language", "planner", "steps", "valid", "validation"}
     assert data["task"] == "kitchen_bowl_in_drawer" and data["valid"] is True
     assert data["steps"][2] == {
         "op": "place_in",
         "args": ["akita_black_bowl_1", "wooden_cabinet_1_bottom_region"],
         "text": "put the black bowl in the bottom drawer of the cabinet",
+        "ground": ["akita_black_bowl_1", "wooden_cabinet_1_bottom_region"],
+        "pddl": "(place_in akita_black_bowl_1 wooden_cabinet_1_bottom_region)",
     }
+    assert data["steps"][0]["ground"] == ["wooden_cabinet_1_bottom_region"] * 2  # the unit is implied
+    from aas_plan import Plan, load_bddl, plan
+
+    again = Plan.from_json_dict(data)  # the JSON reads back as the very plan
+    assert again == plan(load_bddl(TASK))
+    assert again.steps[0].pddl == "(open wooden_cabinet_1_bottom_region wooden_cabinet_1_bottom_region)"
+    data["steps"][1]["args"] = "bowl"
+    with pytest.raises(ValueError, match=r"PLAN\.json: steps\.1\.args"):
+        Plan.from_json_dict(data, "PLAN.json")
+
+
+def test_a_pddl_plan_file_is_valid_under_ups_validator_against_the_pddl_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from unified_planning.io import PDDLReader
+    from unified_planning.shortcuts import PlanValidator
+
+    assert main(["pddl", str(TASK), "-o", str(tmp_path)]) == 0
+    assert main(["plan", str(TASK), "--format", "pddl", "-o", str(tmp_path / "plan.pddl")]) == 0
+    lines = (tmp_path / "plan.pddl").read_text().splitlines()
+    assert lines[0] == "(open wooden_cabinet_1_bottom_region wooden_cabinet_1_bottom_region)"
+    reader = PDDLReader()
+    problem = reader.parse_problem(str(tmp_path / "domain.pddl"), str(tmp_path / "problem.pddl"))
+    read = reader.parse_plan(problem, str(tmp_path / "plan.pddl"))
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        assert validator.validate(problem, read).status.name == "VALID"
+    # a step dropped: the same validator refuses it, so the check above could fail
+    (tmp_path / "short.pddl").write_text("\n".join(lines[1:]) + "\n")
+    short = reader.parse_plan(problem, str(tmp_path / "short.pddl"))
+    with PlanValidator(name="sequential_plan_validator") as validator:
+        assert validator.validate(problem, short).status.name != "VALID"
+    capsys.readouterr()
+    assert main(["pddl", str(TASK)]) == 0  # without -o: both files printed
+    printed = capsys.readouterr().out
+    assert printed.startswith("; domain.pddl") and "(define (problem" in printed
+    assert main(["plan", str(TASK), "--format", "text", "-o", str(tmp_path / "x")]) == 2
 
 
 def test_plan_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

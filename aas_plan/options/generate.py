@@ -23,6 +23,7 @@ from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoRecord, write_demo_file
+from aas_plan.sim.libero_env import control_env
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
 #: low table): before recording, step at least this many times (a falling object moves at
@@ -85,10 +86,6 @@ def init_states(bddl: str | os.PathLike[str]) -> np.ndarray | None:
 
 
 def _env(bddl: str, images: bool) -> Any:
-    try:
-        from libero.libero.envs.env_wrapper import ControlEnv
-    except ImportError as err:
-        raise ImportError("generating demos needs the libero extra: pip install 'aas_plan[libero]'") from err
     # no hard reset: LIBERO's reset moves the fixtures in the live model, and the XML saved after
     # it (`_rollout`) records where; a recompile per reset would cost ~0.5 s and change nothing
     kwargs: dict[str, Any] = {
@@ -107,7 +104,7 @@ def _env(bddl: str, images: bool) -> Any:
             "camera_widths": 128,
             "hard_reset": False,
         }
-    return ControlEnv(bddl_file_name=bddl, **kwargs)
+    return control_env(bddl, **kwargs)
 
 
 #: ``disturb(world, frame)``, called after each step: change the live scene (a robustness study

@@ -1,10 +1,12 @@
-"""Planning results: a validated `Plan` of atomic steps, or a `NoPlan` that says why."""
+"""Planning results: a validated `Plan` of atomic steps, or a `NoPlan` that says why. A plan
+reads back from its own JSON (`Plan.from_json_dict`) and writes the IPC plan format PDDL tools
+read (`Plan.pddl_text`: every action with all its arguments, implied ones included)."""
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 
 class _Frozen(BaseModel):
@@ -18,10 +20,15 @@ class Step(_Frozen):
     args: tuple[str, ...]
     text: str
     #: All PDDL arguments, implied ones included (what the validator and PDDL tools see).
-    ground: tuple[str, ...] = Field(default=(), exclude=True, repr=False)
+    ground: tuple[str, ...] = Field(default=(), repr=False)
 
     def __str__(self) -> str:
         return f"{self.op}({', '.join(self.args)})"
+
+    @property
+    def pddl(self) -> str:
+        """The PDDL action, ``(open wooden_cabinet_1_top_region wooden_cabinet_1_top_region)``."""
+        return "(" + " ".join((self.op, *(self.ground or self.args))) + ")"
 
 
 class Validation(_Frozen):
@@ -55,14 +62,42 @@ class Plan(_Frozen):
         return len(self.steps)
 
     def to_json_dict(self) -> dict[str, object]:
-        """``{"task", "language", "planner", "steps": [{"op", "args", "text"}], "valid"}``."""
+        """``{"task", "language", "planner", "steps": [{"op", "args", "text", "ground", "pddl"}],
+        "valid", "validation"}``: ``args`` as people read them, ``ground`` all PDDL arguments."""
         return {
             "task": self.task,
             "language": self.language,
             "planner": self.planner,
-            "steps": [{"op": s.op, "args": list(s.args), "text": s.text} for s in self.steps],
+            "steps": [
+                {"op": s.op, "args": list(s.args), "text": s.text, "ground": list(s.ground), "pddl": s.pddl}
+                for s in self.steps
+            ],
             "valid": self.valid,
+            "validation": self.validation.model_dump(),
         }
+
+    @classmethod
+    def from_json_dict(cls, data: Any, where: str = "plan") -> Plan:
+        """The plan `to_json_dict` wrote; ValueError naming ``where`` and the field if malformed."""
+        if not isinstance(data, dict):
+            raise ValueError(f"{where}: expected a plan object with 'steps', got {type(data).__name__}")
+        fields = {k: v for k, v in data.items() if k not in ("valid", "steps")}
+        steps = [
+            {k: v for k, v in s.items() if k != "pddl"} if isinstance(s, dict) else s
+            for s in data.get("steps", ())
+        ]
+        try:
+            return cls.model_validate({**fields, "steps": steps})
+        except ValidationError as err:
+            first = err.errors()[0]
+            at = ".".join(str(x) for x in first["loc"])
+            raise ValueError(f"{where}: {at}: {first['msg']}") from None
+
+    def pddl_text(self) -> str:
+        """The plan in the IPC format VAL and UP's ``PDDLReader.parse_plan`` read: one action a
+        line with every argument, then its cost."""
+        lines = [step.pddl for step in self.steps]
+        return "\n".join([*lines, f"; cost = {len(lines)} (unit cost)"]) + "\n"
 
 
 class NoPlan(_Frozen):
