@@ -303,19 +303,42 @@ def _recorded_task(demo_file: DemoFile) -> str | None:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    """``aas-plan verify DEMO.hdf5 --segments SEG.json``: pre/postconditions on replayed states."""
+    """``aas-plan verify DEMO.hdf5 --segments SEG.json``: pre/postconditions on replayed states,
+    for each segmentation in the file (one or a list, as ``segment --json`` writes)."""
     try:
-        segmentation = Segmentation.load(args.segments)
+        segmentations = load_segmentations(args.segments)
+    except SegmentationError as err:
+        _print_err(f"{args.segments}: error: {err}")
+        return EXIT_BAD_INPUT
+    if args.demo:
+        segmentations = [s for s in segmentations if s.demo == args.demo] or segmentations[:1]
+    reports = []
+    try:
         with DemoFile(args.demo_file) as demos:
             scene = _demo_scene(args.demo_file, args.bddl, demos)
             if scene is None:
                 return EXIT_BAD_INPUT
-            report = verify(demos[args.demo or segmentation.demo], segmentation, scene)
-    except (SegmentationError, DemoFileError, SimError) as err:
+            for segmentation in segmentations:
+                demo_id = args.demo or segmentation.demo
+                if demo_id not in demos.demo_ids:
+                    _print_err(
+                        f"{args.segments}: error: {args.demo_file} has no demo {demo_id!r}"
+                        f" (it has {', '.join(demos.demo_ids)})"
+                    )
+                    return EXIT_BAD_INPUT
+                try:
+                    reports.append(verify(demos[demo_id], segmentation, scene))
+                except SegmentationError as err:
+                    _print_err(f"{args.segments}: error: {err}")
+                    return EXIT_BAD_INPUT
+    except (DemoFileError, SimError) as err:
         _print_err(f"error: {err}")
         return EXIT_BAD_INPUT
-    print(report.to_json() if args.json else report.table())
-    return EXIT_OK if report.passed else EXIT_REJECTED
+    if args.json:  # a list, as segment --json writes
+        print(json.dumps([json.loads(r.to_json()) for r in reports], indent=2))
+    else:
+        print("\n".join(r.table() for r in reports))
+    return EXIT_OK if all(r.passed for r in reports) else EXIT_REJECTED
 
 
 def cmd_atoms(args: argparse.Namespace) -> int:
@@ -515,8 +538,8 @@ def cmd_segment(args: argparse.Namespace) -> int:
     except (DemoFileError, SimError, KeyError) as err:
         _print_err(f"error: {err}")
         return EXIT_BAD_INPUT
-    if args.json or args.output:
-        _emit_json(results if len(results) != 1 else results[0], args.output)
+    if args.json or args.output:  # always a list, which validate, metrics and verify all read
+        _emit_json(results, args.output)
     return EXIT_REJECTED if rejected else EXIT_OK
 
 
@@ -567,6 +590,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
+    from aas_plan import __version__
+
+    parser.add_argument("--version", action="version", version=f"aas-plan {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p = sub.add_parser("parse", help="parse BDDL files and print a summary or JSON")
     p.add_argument("files", nargs="*", metavar="FILE", help="BDDL files")
@@ -624,8 +650,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("verify", help="check each segment's pre/postconditions on replayed states")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
-    p.add_argument("--segments", metavar="SEG.json", required=True)
-    p.add_argument("--demo", help="demo group (default: the segmentation's demo id)")
+    p.add_argument(
+        "--segments", metavar="SEG.json", required=True, help="one segmentation or a list (segment --json)"
+    )
+    p.add_argument("--demo", help="only this demo group (default: each segmentation's own demo id)")
     p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(run=cmd_verify)

@@ -142,6 +142,21 @@ def test_a_pddl_plan_file_is_valid_under_ups_validator_against_the_pddl_files(
     assert main(["plan", str(TASK), "--format", "text", "-o", str(tmp_path / "x")]) == 2
 
 
+def test_version_and_python_dash_m() -> None:
+    from aas_plan import __version__
+
+    done = subprocess.run(
+        [sys.executable, "-m", "aas_plan", "--version"], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0 and done.stdout.strip() == f"aas-plan {__version__}"
+
+
+def test_the_api_takes_paths() -> None:
+    from aas_plan import load_bddl, plan
+
+    assert plan(str(TASK)) == plan(TASK) == plan(load_bddl(TASK))
+
+
 def test_plan_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     unreachable = tmp_path / "stove.bddl"
     unreachable.write_text(TASK.read_text().replace("(Close wooden", "(Turnon wooden"))

@@ -124,14 +124,43 @@ def test_state_segmenter_finds_the_boundaries(generated: Generated) -> None:
 
 @pytest.mark.libero
 @pytest.mark.slow
-def test_cli_segment_json(generated: Generated, capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_segment_json_goes_straight_into_verify(
+    generated: Generated, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from aas_plan.cli import main
 
-    _, report = generated["drawer"]
-    assert main(["segment", str(report.path), "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["segments"][0]["op"] == "open"
-    assert out["segments"][-1]["end"] == out["T"] - 1
+    _, report = generated["bowl"]
+    seg = tmp_path / "seg.json"
+    assert main(["segment", str(report.path), "--json", "-o", str(seg)]) == 0
+    data = json.loads(seg.read_text())
+    assert isinstance(data, list) and [d["demo"] for d in data] == ["demo_0", "demo_1"]
+    assert data[0]["segments"][0]["op"] == "pick" and data[0]["segments"][-1]["end"] == data[0]["T"] - 1
+    capsys.readouterr()
+    assert main(["verify", str(report.path), "--segments", str(seg)]) == 0
+    assert capsys.readouterr().out.count(": PASS") == 2
+    assert main(["segment", str(report.path), "--demo", "demo_1", "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 1  # one demo: still a list
+    one = Segmentation.from_data(data[1]).save(tmp_path / "one.json")
+    assert verify(report.path, one).passed  # by paths: the demo file's demo_1, its recorded task
+    with DemoFile(report.path) as demos:
+        assert demos.scene().task_name == "put_the_bowl_on_the_plate"
+    # segmentations that cannot be about this demo: refused as bad input, naming the file
+    bad = tmp_path / "bad.json"
+    for change, why in (
+        (lambda d: d.update(T=d["T"] + 5) or d["segments"][-1].update(end=d["T"] - 1), "covers T="),
+        (lambda d: d["segments"][0].update(op="juggle"), "unknown operator 'juggle'"),
+        (lambda d: d["segments"][0].update(args=["akita_black_bowl_1"]), "takes 2 argument(s)"),
+        (
+            lambda d: d["segments"][1].update(args=["akita_black_bowl_1", "sofa_1"]),
+            "the task has no 'sofa_1'",
+        ),
+    ):
+        one = json.loads(seg.read_text())[0]
+        change(one)
+        bad.write_text(json.dumps(one))
+        assert main(["verify", str(report.path), "--segments", str(bad)]) == 2, why
+        err = capsys.readouterr().err.strip().splitlines()[-1]  # after LIBERO's own BDDL warnings
+        assert err.startswith(f"{bad}: error: ") and why in err, err
 
 
 @pytest.mark.libero

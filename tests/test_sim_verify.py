@@ -141,7 +141,7 @@ def test_verify_and_atoms_commands(
     assert capsys.readouterr().out.startswith("demo_0: PASS")
     wrong = _open("wooden_cabinet_1_top_region").save(tmp_path / "wrong.json")
     assert main(["verify", str(drawer_demo), "--segments", str(wrong), "--json"]) == 1
-    assert json.loads(capsys.readouterr().out)["passed"] is False
+    assert [r["passed"] for r in json.loads(capsys.readouterr().out)] == [False]
     assert main(["atoms", str(drawer_demo), "--frames", "0,59"]) == 0
     out = capsys.readouterr().out
     line = next(x for x in out.splitlines() if x.startswith("(open wooden_cabinet_1_middle_region)"))

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
 
-from aas_plan.bddl import Scene, load_bddl, parse_bddl
+from aas_plan.bddl import Scene
 from aas_plan.planning import NoPlan, plan
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
@@ -63,9 +63,8 @@ class SliceResult:
 
 
 def demo_scene(demos: DemoFile, bddl: str | os.PathLike[str] | None = None) -> Scene:
-    """The task of a demo file: ``bddl`` if given, else the one the file records (`DemoFile.task`)."""
-    name, text = demos.task(bddl)
-    return parse_bddl(text, name) if text is not None else load_bddl(name)
+    """The task of a demo file: ``bddl`` if given, else the one the file records (`DemoFile.scene`)."""
+    return demos.scene(bddl)
 
 
 def slice_file(

@@ -5,11 +5,13 @@ Every plan is checked by UP's sequential plan validator before it is returned.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from typing import Any
 
 from aas_plan.bddl.model import Scene
+from aas_plan.bddl.parser import load_bddl
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
@@ -95,7 +97,7 @@ def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
 
 
 def plan(
-    source: Scene | Problem,
+    source: Scene | Problem | str | os.PathLike[str],
     planner: str = "pyperplan",
     *,
     time_limit: float = DEFAULT_TIME_LIMIT,
@@ -106,8 +108,11 @@ def plan(
     decomposer; `aas_plan.decompose` gives its tree) or ``"up:<engine>"``.
 
     Returns a `Plan` validated by UP, or a `NoPlan` naming the blocked goal atoms (or the time
-    limit). An unknown or missing planner raises `PlannerError`.
+    limit). An unknown or missing planner raises `PlannerError`. ``source`` may be a BDDL file's
+    path.
     """
+    if isinstance(source, (str, os.PathLike)):
+        source = load_bddl(source)
     if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
         raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
     if planner == "htn":  # one HTN path: the plan is the decomposition tree's

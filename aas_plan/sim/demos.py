@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 from aas_plan._files import atomic_target
+from aas_plan.bddl import Scene, load_bddl, parse_bddl
 
 _DEMO = re.compile(r"^demo_(\d+)$")
 #: Attributes stored as JSON text (LIBERO's own, and the ground truth `generate` writes).
@@ -174,6 +175,11 @@ class DemoFile:
         if stored is not None:
             return str(source or self.path), stored
         raise DemoFileError(f"{self.path}: the file names no BDDL task (bddl_file_name)")
+
+    def scene(self, bddl: str | os.PathLike[str] | None = None) -> Scene:
+        """The file's task, parsed: ``bddl`` if given, else the one it records (`task`)."""
+        name, text = self.task(bddl)
+        return parse_bddl(text, name) if text is not None else load_bddl(name)
 
 
 @dataclass

@@ -27,15 +27,17 @@ effect or goal, On is LIBERO's.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass
 
+from aas_plan.bddl import load_bddl
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Fact, FactIndex, Problem, scene_problem
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Lit, Operator, Schema
-from aas_plan.segments.model import Segmentation
-from aas_plan.sim.demos import Demo
+from aas_plan.segments.model import Segmentation, SegmentationError
+from aas_plan.sim.demos import Demo, DemoFile
 from aas_plan.sim.replay import Replay
 
 #: Schema predicates that are LIBERO predicates, by their LIBERO names.
@@ -225,17 +227,61 @@ def fact_text(fact: Fact) -> str:
     return f"{fact[0]}({', '.join(fact[1:])})"
 
 
+def check_fits(
+    segmentation: Segmentation, demo: Demo, problem: Problem, schema: Schema = LIBERO_SCHEMA
+) -> None:
+    """SegmentationError, naming the segment, where a segmentation cannot be about this demo and
+    task: another length, an operator the schema lacks, the wrong number of arguments, or an
+    argument the task does not name."""
+    if segmentation.T != demo.T:
+        raise SegmentationError(
+            f"segmentation of {segmentation.demo!r} covers T={segmentation.T} frames,"
+            f" but demo {demo.demo_id!r} has {demo.T}"
+        )
+    known = set(problem.objects)
+    for i, seg in enumerate(segmentation.segments):
+        label = f"segment {i} {seg.op}({', '.join(seg.args)})"
+        try:
+            op = schema.operator(seg.op)
+        except KeyError:
+            names = ", ".join(o.name for o in schema.operators)
+            raise SegmentationError(f"{label}: unknown operator {seg.op!r}; the schema has {names}") from None
+        visible = [p.name for p in op.params if not p.implied]
+        if len(seg.args) != len(visible):
+            raise SegmentationError(
+                f"{label}: {seg.op} takes {len(visible)} argument(s) ({' '.join(visible)}),"
+                f" got {len(seg.args)}"
+            )
+        unknown = [a for a in seg.args if a not in known]
+        if unknown:
+            raise SegmentationError(f"{label}: the task has no {', '.join(map(repr, unknown))}")
+
+
 def verify(
-    demo: Demo,
-    segmentation: Segmentation,
-    scene: Scene,
+    demo: Demo | str | os.PathLike[str],
+    segmentation: Segmentation | str | os.PathLike[str],
+    scene: Scene | str | os.PathLike[str] | None = None,
     replay: Replay | None = None,
     schema: Schema = LIBERO_SCHEMA,
 ) -> VerificationReport:
     """Check every segment's preconditions at its start frame and its effects at its end frame,
-    and the goal at the last frame, on the demo's replayed states."""
-    replay = replay or Replay.from_demo(demo, scene)
+    and the goal at the last frame, on the demo's replayed states. SegmentationError (`check_fits`)
+    where the segmentation cannot be about this demo and task.
+
+    Each of ``demo`` (a demo file: its demo the segmentation names), ``segmentation`` (a JSON
+    file) and ``scene`` (a BDDL file; by default the task the demo file records) may be a path."""
+    if not isinstance(segmentation, Segmentation):
+        segmentation = Segmentation.load(segmentation)
+    if isinstance(scene, (str, os.PathLike)):
+        scene = load_bddl(scene)
+    if isinstance(demo, (str, os.PathLike)):
+        with DemoFile(demo) as demos:
+            return verify(demos[segmentation.demo], segmentation, scene or demos.scene(), replay, schema)
+    if scene is None:
+        raise TypeError("verify needs the scene (or a demo file's path, whose recorded task it reads)")
     problem = scene_problem(scene)
+    check_fits(segmentation, demo, problem, schema)
+    replay = replay or Replay.from_demo(demo, scene)
     facts = SchemaFacts(replay, problem)
     static = {p.name for p in schema.predicates if p.static}
     checks = []
