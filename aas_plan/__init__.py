@@ -9,6 +9,7 @@ scenes, giving demonstrations with known boundaries.
 
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
 from aas_plan.domain import to_pddl, to_up
+from aas_plan.errors import AASError
 from aas_plan.htn import TaskTree, decompose, to_hddl
 from aas_plan.options import generate
 from aas_plan.planning import NoPlan, Plan, PlannerError, Step, plan
@@ -20,6 +21,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "LIBERO_SCHEMA",
+    "AASError",
     "BDDLError",
     "BDDLWarning",
     "NoPlan",

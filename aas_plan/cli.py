@@ -1,10 +1,11 @@
 """The ``aas-plan`` command line. Exit codes: 0 ok, 1 segmentation rejected, 2 bad input (file or
-usage), 3 no plan."""
+usage), 3 no plan, 4 an internal error (a bug: please report it)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -14,6 +15,7 @@ from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
 from aas_plan.bddl.model import formula_atoms
 from aas_plan.domain import domain_text, to_pddl
+from aas_plan.errors import AASError
 from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.options.execute import MAX_RECOVERIES
@@ -36,6 +38,7 @@ EXIT_OK = 0
 EXIT_REJECTED = 1
 EXIT_BAD_INPUT = 2
 EXIT_NO_PLAN = 3
+EXIT_INTERNAL = 4
 
 
 def _load(path: str, strict: bool) -> tuple[Scene | None, list[str]]:
@@ -765,6 +768,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return EXIT_OK
+    except AASError as err:  # bad input a command did not catch itself: still no traceback
+        _print_err(f"aas-plan {args.command}: error: {err}")
+        return EXIT_BAD_INPUT
+    except Exception as err:  # a bug, not the input: say so, and how to see where
+        if os.environ.get("AAS_DEBUG"):
+            raise
+        _print_err(
+            f"aas-plan {args.command}: internal error: {type(err).__name__}: {err}\n"
+            "  this is a bug in aas_plan, not in your input: please report it with the command"
+            " (AAS_DEBUG=1 shows the traceback)"
+        )
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -5,8 +5,10 @@ from __future__ import annotations
 from importlib.util import find_spec
 from pathlib import Path
 
+from aas_plan.errors import AASError
 
-class LiberoNotInstalled(RuntimeError):
+
+class LiberoNotInstalled(AASError, RuntimeError):
     """The ``libero`` extra (``pip install 'aas_plan[libero]'``) is needed for this."""
 
 

@@ -5,7 +5,8 @@ and its throughput.
 
 DIR holds HDF5 files written by ``aas-plan generate`` (or benchmarks/generate.py --out DIR, or
 their human-timed variants from benchmarks/retime.py). Prints JSON: demos, segmentation success
-(accepted and SeqAcc 1), mean SeqAcc / EditSim / Cnt/Ord / IoU_idx / MAE, Stability@Jitter
+(accepted and SeqAcc 1; also among demos whose own ground truth verifies — a rejection whose
+truth fails `verify` too is right), mean SeqAcc / EditSim / Cnt/Ord / IoU_idx / MAE, Stability@Jitter
 (keyframes moved by up to ±jitter frames), and frames segmented per second (replay and predicate
 evaluation included). Stage III checks lengths against the schema's bounds, those in FILE, or
 with ``--fit`` bounds fitted to the demos themselves (a first pass with no bounds, then
@@ -44,10 +45,12 @@ def main() -> None:
     from aas_plan.segments.model import Segmentation
     from aas_plan.sim import DemoFile, Replay
     from aas_plan.sim.segmenter import StateSegmenter, step_cues
+    from aas_plan.sim.verify import verify
 
     files = [
         p for x in args.paths for p in (sorted(Path(x).glob("*.hdf5")) if Path(x).is_dir() else [Path(x)])
     ]
+
     def tasks() -> Iterator[tuple[Path, DemoFile, Any, Plan]]:
         """Each non-empty file, open, with its task and plan."""
         for path in files:
@@ -77,7 +80,7 @@ def main() -> None:
                     names.append(scene.task_name)
         durations = DurationModel.from_schema().fit(cuts, tasks=names)
     pairs, stabilities, per_task, rejected = [], [], {}, []
-    frames = 0
+    frames = truth_fails = 0
     segmenter = StateSegmenter(jitter=args.jitter, durations=durations)
     for path, demos, scene, found in tasks():
         ok = 0
@@ -92,6 +95,9 @@ def main() -> None:
             frames += demo.T
             if not isinstance(result, Segmentation):
                 rejected.append(f"{path.stem}/{demo.demo_id}: {result}")
+                # a rejection is right where the demo's own ground truth does not verify either
+                # (a step's effects do not hold where the demo moves on to the next)
+                truth_fails += not verify(demo, gold, scene).passed
                 continue
             metrics = compare(result, gold)
             pairs.append(metrics)
@@ -116,6 +122,10 @@ def main() -> None:
     out = {
         "demos": total,
         "segmentation_success": round(accepted / total, 4) if total else 0.0,
+        "rejected_whose_truth_fails_verification": truth_fails,
+        "segmentation_success_where_the_truth_verifies": (
+            round(accepted / (total - truth_fails), 4) if total > truth_fails else 0.0
+        ),
         "metrics": {k: round(v, 4) for k, v in mean_metrics(pairs).items()} if pairs else {},
         "stability_at_jitter": round(sum(stabilities) / len(stabilities), 4) if stabilities else None,
         "frames_per_second": round(frames / seconds, 1) if seconds else 0.0,

@@ -151,6 +151,34 @@ def test_version_and_python_dash_m() -> None:
     assert done.returncode == 0 and done.stdout.strip() == f"aas-plan {__version__}"
 
 
+def test_uncaught_errors_are_bad_input_or_a_reported_bug_never_a_traceback(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import aas_plan.cli as cli
+    from aas_plan import AASError, BDDLError
+    from aas_plan.segments import SegmentationError
+    from aas_plan.sim import DemoFileError, SimError
+
+    assert all(issubclass(e, AASError) for e in (BDDLError, SegmentationError, DemoFileError, SimError))
+
+    def bad_input(*_: object, **__: object) -> None:
+        raise SegmentationError("seg.json: segments.0.op: unknown operator")
+
+    monkeypatch.setattr(cli, "plan", bad_input)
+    assert main(["plan", str(TASK)]) == 2
+    assert (
+        capsys.readouterr().err.strip() == "aas-plan plan: error: seg.json: segments.0.op: unknown operator"
+    )
+
+    def bug(*_: object, **__: object) -> None:
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(cli, "plan", bug)
+    assert main(["plan", str(TASK)]) == 4
+    err = capsys.readouterr().err
+    assert "internal error: ZeroDivisionError" in err and "Traceback" not in err and "report" in err
+
+
 def test_the_api_takes_paths() -> None:
     from aas_plan import load_bddl, plan
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from aas_plan.bddl.model import Span
+from aas_plan.errors import AASError
 
 
 def _printable(line: str) -> str:
@@ -29,7 +30,7 @@ def excerpt(text: str, line: int, column: int) -> str:
     return f"{gutter}{source}\n{' ' * (len(gutter) - 2)}| {' ' * caret}^"
 
 
-class BDDLError(ValueError):
+class BDDLError(AASError, ValueError):
     """A syntax or semantic error in a BDDL file.
 
     ``str(err)`` is ``FILE:LINE:COL: error: MESSAGE`` followed by the offending line and a caret.

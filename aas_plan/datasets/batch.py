@@ -17,6 +17,7 @@ from typing import Any, Literal
 
 from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.slicing import SliceResult, demo_scene, slice_file
+from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
@@ -121,7 +122,7 @@ Backend = Literal["process", "ray"]
 BACKENDS: tuple[Backend, ...] = ("process", "ray")
 
 
-class BackendError(RuntimeError):
+class BackendError(AASError, RuntimeError):
     """The chosen backend cannot run here (unknown, or its package is not installed)."""
 
 

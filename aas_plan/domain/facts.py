@@ -12,6 +12,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 
 from aas_plan.bddl.model import Atom, Scene
+from aas_plan.errors import AASError
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
 from aas_plan.schema.model import Lit, Operator
 
@@ -100,7 +101,7 @@ def apply(op: Operator, args: Sequence[str], state: frozenset[Fact]) -> frozense
     return (state - {ground(x) for x in op.delete}) | {ground(x) for x in op.add}
 
 
-class SceneError(ValueError):
+class SceneError(AASError, ValueError):
     """The scene uses something the catalog does not know."""
 
 

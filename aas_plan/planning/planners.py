@@ -15,6 +15,7 @@ from aas_plan.bddl.parser import load_bddl
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
+from aas_plan.errors import AASError
 from aas_plan.planning.diagnose import blocked_goals
 from aas_plan.planning.result import NoPlan, Plan, Validation
 from aas_plan.planning.steps import steps_of
@@ -25,7 +26,7 @@ from aas_plan.schema.model import Schema
 DEFAULT_TIME_LIMIT = 30.0
 
 
-class PlannerError(ValueError):
+class PlannerError(AASError, ValueError):
     """The planner asked for is unknown or not installed."""
 
 

@@ -16,11 +16,12 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from aas_plan._files import write_text_atomic
+from aas_plan.errors import AASError
 
 Label = tuple[str, tuple[str, ...]]
 
 
-class SegmentationError(ValueError):
+class SegmentationError(AASError, ValueError):
     """A segmentation file or reply that does not hold a valid segmentation; names the field."""
 
 

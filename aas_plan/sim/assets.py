@@ -12,6 +12,7 @@ from pathlib import Path
 
 import mujoco
 
+from aas_plan.errors import AASError
 from aas_plan.libero_paths import LiberoNotInstalled
 
 _FILE_ATTR = re.compile(r'(\bfile=")([^"]*)(")')
@@ -25,7 +26,7 @@ _CACHE_SIZE = 16
 _cache: OrderedDict[str, mujoco.MjModel] = OrderedDict()
 
 
-class SimError(RuntimeError):
+class SimError(AASError, RuntimeError):
     """A model that cannot be compiled or a name the model does not have."""
 
 

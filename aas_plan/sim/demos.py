@@ -25,13 +25,14 @@ import numpy as np
 
 from aas_plan._files import atomic_target
 from aas_plan.bddl import Scene, load_bddl, parse_bddl
+from aas_plan.errors import AASError
 
 _DEMO = re.compile(r"^demo_(\d+)$")
 #: Attributes stored as JSON text (LIBERO's own, and the ground truth `generate` writes).
 _JSON_ATTRS = ("problem_info", "env_args", "env_info", "segmentation", "boundaries", "options", "plan")
 
 
-class DemoFileError(ValueError):
+class DemoFileError(AASError, ValueError):
     """The file is not a LIBERO demonstration file, or lacks what was asked for."""
 
 
