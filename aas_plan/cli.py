@@ -439,6 +439,36 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return EXIT_OK if report.successes else EXIT_REJECTED
 
 
+def _positive(text: str) -> int:
+    """An argparse type: a whole number, 1 or more."""
+    value = _non_negative(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected 1 or more, got {value}")
+    return value
+
+
+def _unit(text: str) -> float:
+    """An argparse type: a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {value}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    """An argparse type: a time limit, more than 0 seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected more than 0 seconds, got {value}")
+    return value
+
+
 def _stretch(text: str) -> float:
     """An argparse type: a slow-down factor, 1 or more."""
     try:
@@ -554,7 +584,27 @@ def cmd_batch(args: argparse.Namespace) -> int:
     if not Path(args.folder).is_dir():
         _print_err(f"{args.folder}: error: not a folder")
         return EXIT_BAD_INPUT
-    bar = _Progress(len(demo_files(args.folder, args.output)), "files", "read")
+    if Path(args.output).resolve() == Path(args.folder).resolve():
+        _print_err(f"{args.output}: error: the dataset folder must not be the folder of demos it reads")
+        return EXIT_BAD_INPUT
+    files = demo_files(args.folder, args.output)
+    if not files:
+        _print_err(f"{args.folder}: error: no demo files (*.hdf5) in it or below")
+        return EXIT_BAD_INPUT
+    if args.frames:  # frame folders need camera images: say so before slicing anything
+        for path in files:
+            try:
+                with DemoFile(path) as demos:
+                    first = demos[demos.demo_ids[0]] if len(demos) else None
+                    if first is not None and "obs/agentview_rgb" not in first.names():
+                        _print_err(
+                            f"{path}: error: --frames needs camera images (obs/agentview_rgb), which"
+                            " this file lacks (aas-plan generate --images records them)"
+                        )
+                        return EXIT_BAD_INPUT
+            except DemoFileError:
+                continue  # an unreadable file is reported and skipped by the batch itself
+    bar = _Progress(len(files), "files", "read")
 
     def progress(path: str, result: object) -> None:
         if isinstance(result, str):
@@ -627,7 +677,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", metavar="FILE")
     p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default), 'htn' or 'up:<engine>'")
     p.add_argument("--tree", action="store_true", help="with --planner htn: print the task tree")
-    p.add_argument("--time-limit", type=float, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
+    p.add_argument("--time-limit", type=_seconds, default=DEFAULT_TIME_LIMIT, metavar="SECONDS")
     p.add_argument("--json", action="store_true", help="print the plan as JSON (--format json)")
     p.add_argument(
         "--format",
@@ -738,14 +788,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "-o", "--output", metavar="OUT", required=True, help="the dataset folder (resumed if there)"
     )
-    p.add_argument("--workers", type=int, default=1, metavar="N")
+    p.add_argument("--workers", type=_positive, default=1, metavar="N")
     p.add_argument(
         "--backend",
         choices=["process", "ray"],
         default="process",
         help="worker processes (default) or Ray tasks (a local Ray cluster unless one is joined)",
     )
-    p.add_argument("--min-confidence", type=float, default=0.0, metavar="C")
+    p.add_argument(
+        "--min-confidence",
+        type=_unit,
+        default=0.0,
+        metavar="C",
+        help="export only segments at least this confident (0 to 1; default 0)",
+    )
     p.add_argument(
         "--durations",
         metavar="FILE",

@@ -92,6 +92,27 @@ def test_bad_manifest_line_is_located(tmp_path: Path) -> None:
         read_manifest(tmp_path / "manifest.jsonl")
 
 
+def test_cli_batch_refuses_bad_arguments_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from aas_plan.cli import main
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["batch", str(empty), "-o", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err.strip() == f"{empty}: error: no demo files (*.hdf5) in it or below"
+    (empty / "a.hdf5").write_bytes(b"not hdf5")
+    assert main(["batch", str(empty), "-o", str(empty)]) == 2
+    assert "must not be the folder of demos" in capsys.readouterr().err
+    for bad in (["--workers", "0"], ["--min-confidence", "7"]):
+        with pytest.raises(SystemExit) as stopped:
+            main(["batch", str(empty), "-o", str(tmp_path / "out"), *bad])
+        assert stopped.value.code == 2
+    with pytest.raises(SystemExit):
+        main(["plan", "x.bddl", "--time-limit", "0"])
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
 @pytest.mark.libero
 @pytest.mark.slow
 def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -> None:
@@ -123,6 +144,9 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
     assert read_manifest(tmp_path / "short" / "manifest.jsonl") == []  # rejected by Stage III
     bounds.write_text('{"classes": {"open": "soon"}}')
     assert main(["batch", str(folder), "-o", str(tmp_path / "bad"), "--durations", str(bounds)]) == 2
+    # frame folders need images, which these demos lack: refused before slicing anything
+    assert main(["batch", str(folder), "-o", str(tmp_path / "frames"), "--frames"]) == 2
+    assert not (tmp_path / "frames").exists()
 
 
 @pytest.mark.libero
