@@ -11,6 +11,8 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
+from tqdm import tqdm
+
 from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
 from aas_plan.bddl.model import formula_atoms
@@ -85,7 +87,7 @@ def cmd_parse(args: argparse.Namespace) -> int:
         for path in files:
             scene, notes = _load(path, args.strict)
             for note in notes:
-                _print_err(note)
+                _NOTES.say(note)
             failed += scene is None
             warned += scene is not None and bool(notes)
         tail = f" ({warned} with warnings)" if warned else ""
@@ -101,7 +103,7 @@ def cmd_parse(args: argparse.Namespace) -> int:
     for path in args.files:
         scene, notes = _load(path, args.strict)
         for note in notes:
-            _print_err(note)
+            _NOTES.say(note)
         if scene is None:
             status = EXIT_BAD_INPUT
         elif args.json:
@@ -114,7 +116,7 @@ def cmd_parse(args: argparse.Namespace) -> int:
 def _scene_or_exit(path: str, strict: bool = False) -> Scene | None:
     scene, notes = _load(path, strict)
     for note in notes:
-        _print_err(note)
+        _NOTES.say(note)
     return scene
 
 
@@ -369,25 +371,54 @@ def cmd_atoms(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-class _Progress:
-    """A one-line progress bar on stderr: ``[#####-----] 5/10 rollouts, 4 succeeded``."""
+_LIBERO_TASKS = "/libero/bddl_files/"  # where LIBERO keeps its own tasks (on any machine)
 
-    def __init__(self, total: int, noun: str, good: str, width: int = 30) -> None:
-        self.total, self.noun, self.good, self.width, self.done, self.ok = total, noun, good, width, 0, 0
+
+class _Notes:
+    """What the CLI says besides its results: each note (a BDDL warning) once, none with -q, and
+    the known quirks of LIBERO's own task files (``bowl_drainer_1`` regions LIBERO drops) only
+    when asked for them (``aas-plan parse``)."""
+
+    def __init__(self) -> None:
+        self.quiet = False
+        self.libero_quirks = False
+        self.seen: set[str] = set()
+
+    def say(self, text: str) -> None:
+        quirk = _LIBERO_TASKS in text.split(":", 1)[0] and ": warning:" in text
+        if not self.quiet and text not in self.seen and (self.libero_quirks or not quirk):
+            self.seen.add(text)
+            _print_err(text)
+
+    def show_warning(self, message: Warning | str, category: type[Warning], *_: object, **__: object) -> None:
+        """``warnings.showwarning`` for the CLI: a BDDL warning as one plain line, once."""
+        self.say(str(message) if issubclass(category, BDDLWarning) else f"warning: {message}")
+
+
+_NOTES = _Notes()
+
+
+class _Progress:
+    """A tqdm bar on stderr (``5/10 rollouts, 4 succeeded``), only on a terminal (never written
+    into a log) and not with -q."""
+
+    def __init__(self, total: int, noun: str, good: str) -> None:
+        self.good, self.ok = good, 0
+        self.bar = tqdm(
+            total=total, unit=noun, file=sys.stderr, disable=_NOTES.quiet or not sys.stderr.isatty()
+        )
 
     def step(self, ok: bool) -> None:
         """One more item done (``ok``: it counts as good)."""
-        self.done += 1
         self.ok += ok
-        filled = round(self.width * self.done / max(self.total, 1))
-        bar = "#" * filled + "-" * (self.width - filled)
-        end = "\n" if self.done >= self.total else ""
-        print(
-            f"\r[{bar}] {self.done}/{self.total} {self.noun}, {self.ok} {self.good}",
-            end=end,
-            file=sys.stderr,
-            flush=True,
-        )
+        self.bar.set_postfix_str(f"{self.ok} {self.good}", refresh=False)
+        self.bar.update()
+        if self.bar.n >= (self.bar.total or 0):
+            self.bar.close()
+
+    def write(self, text: str) -> None:
+        """A line that stays, above the bar."""
+        tqdm.write(text, file=sys.stderr)
 
 
 def _non_negative(text: str) -> int:
@@ -608,7 +639,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
 
     def progress(path: str, result: object) -> None:
         if isinstance(result, str):
-            print(f"\r{path}: skipped: {result}", file=sys.stderr)
+            bar.write(f"{path}: skipped: {result}")
         bar.step(not isinstance(result, str))
 
     try:
@@ -812,14 +843,22 @@ def build_parser() -> argparse.ArgumentParser:
         "--frames", action="store_true", help="also write per-segment frame folders (needs images)"
     )
     p.set_defaults(run=cmd_batch)
+    for command in sub.choices.values():
+        command.add_argument(
+            "-q", "--quiet", action="store_true", help="no progress bars and no BDDL warnings; errors still"
+        )
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     args = build_parser().parse_args(argv)
+    _NOTES.quiet, _NOTES.seen, _NOTES.libero_quirks = args.quiet, set(), args.command == "parse"
     try:
-        return int(args.run(args))
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", BDDLWarning)  # said once each by _NOTES, not by Python
+            warnings.showwarning = _NOTES.show_warning
+            return int(args.run(args))
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

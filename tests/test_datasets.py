@@ -58,6 +58,26 @@ def test_slices_export_as_one_demo_per_segment(generated: dict[str, Any], tmp_pa
                 np.asarray(demo.dataset("actions")), np.asarray(original.dataset("actions")[span])
             )
             assert demo.model_xml == original.model_xml
+            # the low-dim observations LIBERO's and robomimic's loaders read, sliced with the rest
+            for name in (
+                "obs/joint_states",
+                "obs/gripper_states",
+                "obs/ee_pos",
+                "obs/ee_ori",
+                "robot_states",
+            ):
+                np.testing.assert_array_equal(
+                    np.asarray(demo.dataset(name)), np.asarray(original.dataset(name)[span])
+                )
+    import h5py
+
+    with h5py.File(summary.hdf5, "r") as h5:  # robomimic's layout: env metadata and filter keys
+        assert json.loads(h5["data"].attrs["env_args"])["env_name"] == "libero_tabletop_manipulation"
+        by_op = {op: sorted(x.decode() for x in h5[f"mask/{op}"][:]) for op in h5["mask"]}
+        expected: dict[str, list[str]] = {}
+        for entry in entries:
+            expected.setdefault(str(entry["op"]), []).append(str(entry["hdf5_demo"]))
+        assert by_op == {op: sorted(names) for op, names in expected.items()}
 
     # a re-run adds nothing and changes nothing; a higher confidence bar filters new ones only
     again = export(sliced.segments, tmp_path / "atomic")

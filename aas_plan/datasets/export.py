@@ -21,6 +21,7 @@ import numpy as np
 from aas_plan._files import atomic_target, default_mode, write_text_atomic
 from aas_plan.datasets.slicing import AtomicSegment
 from aas_plan.sim.demos import DemoFile, DemoFileError, DemoRecord, write_demo_group
+from aas_plan.sim.proprio import with_proprio
 
 HDF5_NAME, MANIFEST_NAME, FRAMES_DIR = "atomic.hdf5", "manifest.jsonl", "frames"
 
@@ -119,6 +120,16 @@ def _append_hdf5(path: Path, segments: list[AtomicSegment], first: int) -> None:
         data.attrs["num_demos"] = len(data)
         data.attrs["total"] = total
         data.attrs["dataset"] = "aas_plan atomic segments"
+        envs = {str(data[name].attrs.get("env_args", "")) for name in data}
+        if len(envs) == 1 and "" not in envs:  # robomimic's env metadata, where all share one env
+            data.attrs["env_args"] = envs.pop()
+        # robomimic's filter keys: the demos of each operator (``mask/pick`` …)
+        by_op: dict[str, list[str]] = defaultdict(list)
+        for name in data:
+            by_op[str(data[name].attrs["op"])].append(name)
+        for op, names in sorted(by_op.items()):
+            ordered = sorted(names, key=lambda n: int(n.rsplit("_", 1)[-1]))
+            h5.create_dataset(f"mask/{op}", data=np.array(ordered, dtype="S"))
 
 
 def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> int:
@@ -144,9 +155,10 @@ def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> in
             },
             "args": list(seg.args),
             "key": seg.key,
+            **({"env_args": str(demos.attrs["env_args"])} if "env_args" in demos.attrs else {}),
         },
     )
-    return write_demo_group(group, record, compression="gzip")
+    return write_demo_group(group, with_proprio(record), compression="gzip")
 
 
 def _write_frames(seg: AtomicSegment, folder: Path, image: str) -> None:

@@ -24,6 +24,7 @@ from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import control_env
+from aas_plan.sim.proprio import with_proprio
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
 #: low table): before recording, step at least this many times (a falling object moves at
@@ -316,15 +317,17 @@ def generate(
             attrs["segmentation"] = truth.model_dump_json()
         rewards = np.zeros(T)
         rewards[-1] = float(roll.success)
-        records.append(
-            DemoRecord(
-                states=np.asarray(roll.episode.states),
-                actions=np.asarray(roll.episode.actions),
-                model_file=roll.model_xml,
-                rewards=rewards,
-                dones=rewards.astype(np.uint8),
-                obs={k: np.asarray(v) for k, v in roll.obs.items() if v},
-                attrs=attrs,
+        records.append(  # with LIBERO's low-dim observations, which its loaders read
+            with_proprio(
+                DemoRecord(
+                    states=np.asarray(roll.episode.states),
+                    actions=np.asarray(roll.episode.actions),
+                    model_file=roll.model_xml,
+                    rewards=rewards,
+                    dones=rewards.astype(np.uint8),
+                    obs={k: np.asarray(v) for k, v in roll.obs.items() if v},
+                    attrs=attrs,
+                )
             )
         )
     written = None

@@ -26,6 +26,7 @@ from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import Demo, DemoFile, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import recording_env
+from aas_plan.sim.proprio import with_proprio
 
 EDGE = 8  # a pause starts at least this many frames inside its step's segment
 CALM = 0.1  # and where the arm was hardly moving (the position command's size, of at most 1)
@@ -215,18 +216,20 @@ def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], tim
                     rewards = np.zeros(T)
                     rewards[-1] = 1.0
                     records.append(
-                        DemoRecord(
-                            states=states,
-                            actions=np.vstack([actions, np.zeros((1, actions.shape[1]))]),
-                            model_file=demo.model_xml,
-                            rewards=rewards,
-                            dones=rewards.astype(np.uint8),
-                            attrs={
-                                "success": True,
-                                "segmentation": moved.model_dump_json(),
-                                "source_demo": demo.demo_id,
-                                "timing": asdict(step_timing),
-                            },
+                        with_proprio(
+                            DemoRecord(
+                                states=states,
+                                actions=np.vstack([actions, np.zeros((1, actions.shape[1]))]),
+                                model_file=demo.model_xml,
+                                rewards=rewards,
+                                dones=rewards.astype(np.uint8),
+                                attrs={
+                                    "success": True,
+                                    "segmentation": moved.model_dump_json(),
+                                    "source_demo": demo.demo_id,
+                                    "timing": asdict(step_timing),
+                                },
+                            )
                         )
                     )
                     kept.append(demo_id)
