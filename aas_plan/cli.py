@@ -10,6 +10,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from tqdm import tqdm
 
@@ -671,6 +672,36 @@ def cmd_batch(args: argparse.Namespace) -> int:
     return EXIT_OK if not report.failed else EXIT_REJECTED
 
 
+#: One example per subcommand, shown by its --help (docs/cli.md runs each for real).
+EXAMPLES = {
+    "parse": "aas-plan parse bddl/tabletop_bowl_on_plate.bddl  (or: --check DIR --strict)",
+    "domain": "aas-plan domain -o domains/libero.pddl",
+    "hddl": "aas-plan hddl bddl/kitchen_bowl_in_drawer.bddl -o out",
+    "pddl": "aas-plan pddl bddl/kitchen_bowl_in_drawer.bddl -o out",
+    "plan": "aas-plan plan bddl/kitchen_bowl_in_drawer.bddl --format pddl -o plan.pddl",
+    "validate": "aas-plan validate seg.json --plan plan.json",
+    "metrics": "aas-plan metrics pred.json gold.json",
+    "verify": "aas-plan verify demos/bowl.hdf5 --segments seg.json",
+    "atoms": "aas-plan atoms demos/bowl.hdf5 --frames 0,60",
+    "generate": "aas-plan generate bddl/tabletop_bowl_on_plate.bddl -n 2 -o demos/bowl.hdf5",
+    "perturb": "aas-plan perturb demos/bowl.hdf5 -o human/bowl.hdf5 --pauses 3 --slow 1.6 --regrasps 1",
+    "segment": "aas-plan segment demos/bowl.hdf5 --json -o seg.json",
+    "batch": "aas-plan batch demos -o atomic --workers 2",
+}
+
+
+def _command(sub: Any, name: str, help: str) -> argparse.ArgumentParser:
+    """A subcommand whose --help says what it does and shows an example."""
+    parser: argparse.ArgumentParser = sub.add_parser(
+        name,
+        help=help,
+        description=help[0].upper() + help[1:] + ".",
+        epilog=f"example:\n  {EXAMPLES[name]}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="aas-plan", description="Atomic Action Slicing for LIBERO tasks.")
@@ -678,7 +709,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"aas-plan {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    p = sub.add_parser("parse", help="parse BDDL files and print a summary or JSON")
+    p = _command(sub, "parse", help="parse BDDL files and print a summary or JSON")
     p.add_argument("files", nargs="*", metavar="FILE", help="BDDL files")
     p.add_argument("--json", action="store_true", help="print the scene of one file as JSON")
     p.add_argument("--check", metavar="DIR", help="parse every .bddl under DIR; report N ok, M failed")
@@ -689,22 +720,22 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(run=cmd_parse)
 
-    p = sub.add_parser("domain", help="print (or write) the PDDL domain generated from the schema")
+    p = _command(sub, "domain", help="print (or write) the PDDL domain generated from the schema")
     p.add_argument("-o", "--output", metavar="FILE", help="write here instead of stdout")
     p.add_argument("--hddl", action="store_true", help="the HDDL domain (schema + HTN methods)")
     p.set_defaults(run=cmd_domain)
 
-    p = sub.add_parser("hddl", help="domain.hddl and problem.hddl for a task (printed, or written to DIR)")
+    p = _command(sub, "hddl", help="domain.hddl and problem.hddl for a task (printed, or written to DIR)")
     p.add_argument("file", metavar="FILE")
     p.add_argument("-o", "--output", metavar="DIR", help="write both files here (default: print them)")
     p.set_defaults(run=cmd_hddl)
 
-    p = sub.add_parser("pddl", help="domain.pddl and problem.pddl for a task (printed, or written to DIR)")
+    p = _command(sub, "pddl", help="domain.pddl and problem.pddl for a task (printed, or written to DIR)")
     p.add_argument("file", metavar="FILE")
     p.add_argument("-o", "--output", metavar="DIR", help="write both files here (default: print them)")
     p.set_defaults(run=cmd_pddl)
 
-    p = sub.add_parser("plan", help="plan a task as atomic steps")
+    p = _command(sub, "plan", help="plan a task as atomic steps")
     p.add_argument("file", metavar="FILE")
     p.add_argument("--planner", default="pyperplan", help="'pyperplan' (default), 'htn' or 'up:<engine>'")
     p.add_argument("--tree", action="store_true", help="with --planner htn: print the task tree")
@@ -719,20 +750,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="FILE", help="write the plan here (JSON unless --format pddl)")
     p.set_defaults(run=cmd_plan)
 
-    p = sub.add_parser("validate", help="Stage III: check a segmentation against its plan")
+    p = _command(sub, "validate", help="Stage III: check a segmentation against its plan")
     p.add_argument("segmentation", metavar="SEG.json", help="one segmentation or a list")
     p.add_argument("--plan", metavar="PLAN.json", required=True, help="as written by `aas-plan plan --json`")
     p.add_argument("--task", help="task name for per-task duration overrides")
     p.add_argument("--json", action="store_true", help="print the reports as JSON")
     p.set_defaults(run=cmd_validate)
 
-    p = sub.add_parser("metrics", help="the paper's metrics of predicted against gold segmentations")
+    p = _command(sub, "metrics", help="the paper's metrics of predicted against gold segmentations")
     p.add_argument("pred", metavar="PRED.json")
     p.add_argument("gold", metavar="GOLD.json")
     p.add_argument("--json", action="store_true", help="print the means as JSON")
     p.set_defaults(run=cmd_metrics)
 
-    p = sub.add_parser("verify", help="check each segment's pre/postconditions on replayed states")
+    p = _command(sub, "verify", help="check each segment's pre/postconditions on replayed states")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
     p.add_argument(
         "--segments", metavar="SEG.json", required=True, help="one segmentation or a list (segment --json)"
@@ -742,7 +773,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.set_defaults(run=cmd_verify)
 
-    p = sub.add_parser("atoms", help="print the truth table of a demo's atoms at some frames")
+    p = _command(sub, "atoms", help="print the truth table of a demo's atoms at some frames")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
     p.add_argument("--frames", help="comma-separated frame indices (default: first and last)")
     p.add_argument("--demo", help="demo group (default: the first)")
@@ -750,8 +781,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the table as JSON")
     p.set_defaults(run=cmd_atoms)
 
-    p = sub.add_parser(
-        "generate", help="run the scripted options in LIBERO and write demos with known boundaries"
+    p = _command(
+        sub, "generate", help="run the scripted options in LIBERO and write demos with known boundaries"
     )
     p.add_argument("bddl_file", metavar="FILE.bddl")
     p.add_argument("-n", type=int, default=10, help="rollouts to run (default 10)")
@@ -777,7 +808,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(run=cmd_generate)
 
-    p = sub.add_parser(
+    p = _command(
+        sub,
         "perturb",
         help="human timing (pauses, slow motion, second grasps) put into generated demos, re-simulated",
     )
@@ -800,7 +832,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="where the pauses and regrasps go (default 0)")
     p.set_defaults(run=cmd_perturb)
 
-    p = sub.add_parser("segment", help="segment demos into the plan's steps from replayed states (no VLM)")
+    p = _command(sub, "segment", help="segment demos into the plan's steps from replayed states (no VLM)")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
     p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
     p.add_argument("--demo", help="one demo group (default: every demo)")
@@ -814,7 +846,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(run=cmd_segment)
 
-    p = sub.add_parser("batch", help="plan, segment, validate, verify and export every demo file of a folder")
+    p = _command(sub, "batch", help="plan, segment, validate, verify and export every demo file of a folder")
     p.add_argument("folder", metavar="DIR")
     p.add_argument(
         "-o", "--output", metavar="OUT", required=True, help="the dataset folder (resumed if there)"

@@ -142,6 +142,19 @@ def test_a_pddl_plan_file_is_valid_under_ups_validator_against_the_pddl_files(
     assert main(["plan", str(TASK), "--format", "text", "-o", str(tmp_path / "x")]) == 2
 
 
+def test_every_subcommand_says_what_it_does_with_an_example(capsys: pytest.CaptureFixture[str]) -> None:
+    from aas_plan.cli import EXAMPLES, build_parser
+
+    commands = set(build_parser()._subparsers._group_actions[0].choices)  # type: ignore[union-attr]
+    assert commands == set(EXAMPLES)
+    for command in sorted(commands):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        out = capsys.readouterr().out
+        assert f"example:\n  aas-plan {command} " in out, command
+        assert "-q, --quiet" in out
+
+
 def test_version_and_python_dash_m() -> None:
     from aas_plan import __version__
 
