@@ -132,6 +132,11 @@ def _append_hdf5(path: Path, segments: list[AtomicSegment], first: int) -> None:
             h5.create_dataset(f"mask/{op}", data=np.array(ordered, dtype="S"))
 
 
+def _json_text(value: object) -> str:
+    """An attribute as the JSON text LIBERO stores (`DemoFile.attrs` gives stored JSON parsed)."""
+    return value if isinstance(value, str) else json.dumps(value)
+
+
 def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> int:
     """One segment as a LIBERO demo: its frames of states, actions and every other per-frame dataset."""
     demo = demos[seg.demo]
@@ -155,7 +160,7 @@ def _write_segment(group: h5py.Group, demos: DemoFile, seg: AtomicSegment) -> in
             },
             "args": list(seg.args),
             "key": seg.key,
-            **({"env_args": str(demos.attrs["env_args"])} if "env_args" in demos.attrs else {}),
+            **({"env_args": _json_text(demos.attrs["env_args"])} if "env_args" in demos.attrs else {}),
         },
     )
     return write_demo_group(group, with_proprio(record), compression="gzip")
