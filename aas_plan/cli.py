@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import warnings
 from collections.abc import Sequence
@@ -74,6 +75,23 @@ def summary(scene: Scene, path: str) -> str:
 
 def _print_err(text: str) -> None:
     sys.stderr.write(text.encode("utf-8", "backslashreplace").decode("utf-8") + "\n")
+
+
+# "FILE[:LINE[:COL]]: message": where an error message says what it is about
+_LOCATED = re.compile(r"(?P<where>[^\s:'\"][^:\n]*?(?::\d+){0,2}): (?P<message>.*)", re.S)
+
+
+def _error(err: object) -> None:
+    """One error line in the one format, ``FILE[:LINE:COL]: error: MESSAGE``: the file the message
+    starts with, else the command (``aas-plan plan: error: …``, as argparse says it)."""
+    text = str(err)
+    found = _LOCATED.fullmatch(text)
+    if found and found["message"].startswith("error:"):  # already so (a BDDLError)
+        _print_err(text)
+    elif found and ("/" in found["where"] or "." in found["where"]):
+        _print_err(f"{found['where']}: error: {found['message']}")
+    else:
+        _print_err(f"aas-plan {_NOTES.command}: error: {text}")
 
 
 def cmd_parse(args: argparse.Namespace) -> int:
@@ -193,7 +211,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     try:
         result = plan(scene, planner=args.planner, time_limit=args.time_limit)
     except PlannerError as err:
-        _print_err(f"aas-plan plan: error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     if isinstance(result, NoPlan):
         _print_err(f"{args.file}: no plan: {result.message}")
@@ -238,7 +256,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         segmentations = load_segmentations(args.segmentation)
         labels = _plan_labels(args.plan)
     except SegmentationError as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     reports = [validate(s, labels, task=args.task) for s in segmentations]
     if args.json:
@@ -261,7 +279,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
     try:
         pairs = pair_by_demo(load_segmentations(args.pred), load_segmentations(args.gold))
     except (SegmentationError, ValueError) as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     per_pair = [compare(p, g) for p, g in pairs]
     means = mean_metrics(per_pair)
@@ -338,7 +356,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
                     _print_err(f"{args.segments}: error: {err}")
                     return EXIT_BAD_INPUT
     except (DemoFileError, SimError) as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     if args.json:  # a list, as segment --json writes
         print(json.dumps([json.loads(r.to_json()) for r in reports], indent=2))
@@ -359,7 +377,7 @@ def cmd_atoms(args: argparse.Namespace) -> int:
             frames = frames if frames is not None else [0, demo.T - 1]
             table = Replay.from_demo(demo, scene).atoms(frames)
     except (ValueError, DemoFileError, SimError, IndexError) as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     if args.json:
         print(json.dumps(table.to_dict(), indent=2))
@@ -383,6 +401,7 @@ class _Notes:
     def __init__(self) -> None:
         self.quiet = False
         self.libero_quirks = False
+        self.command = ""
         self.seen: set[str] = set()
 
     def say(self, text: str) -> None:
@@ -440,7 +459,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     try:
         from aas_plan.options.generate import generate
     except ImportError as err:  # pragma: no cover - the libero extra is missing
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     bar = _Progress(args.n, "rollouts", "succeeded")
     try:
@@ -456,10 +475,10 @@ def cmd_generate(args: argparse.Namespace) -> int:
             max_recoveries=args.max_recoveries,
         )
     except ImportError as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     except ValueError as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_NO_PLAN
     recovered = sum(1 for k in report.recoveries if k)
     print(
@@ -542,7 +561,7 @@ def cmd_perturb(args: argparse.Namespace) -> int:
         )
         report = retime_file(args.demo_file, args.output, timing)
     except (DemoFileError, SimError, ImportError) as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     for why in report.dropped:
         print(f"  dropped {why}")
@@ -580,7 +599,7 @@ def cmd_segment(args: argparse.Namespace) -> int:
             try:
                 durations = DurationModel.load(args.durations) if args.durations else None
             except ValueError as err:
-                _print_err(f"error: {err}")
+                _error(err)
                 return EXIT_BAD_INPUT
             segmenter = StateSegmenter(durations=durations)
             for demo_id in ids:
@@ -601,7 +620,7 @@ def cmd_segment(args: argparse.Namespace) -> int:
                     if not (args.json or args.output):
                         print(str(result))
     except (DemoFileError, SimError, KeyError) as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     if args.json or args.output:  # always a list, which validate, metrics and verify all read
         _emit_json(results, args.output)
@@ -652,7 +671,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             else DurationModel.load(args.durations)
         )
     except ValueError as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     try:
         report = run_batch(
@@ -666,7 +685,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             durations=durations,
         )
     except BackendError as err:
-        _print_err(f"error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     print(report.table())
     return EXIT_OK if not report.failed else EXIT_REJECTED
@@ -886,6 +905,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     args = build_parser().parse_args(argv)
     _NOTES.quiet, _NOTES.seen, _NOTES.libero_quirks = args.quiet, set(), args.command == "parse"
+    _NOTES.command = args.command
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", BDDLWarning)  # said once each by _NOTES, not by Python
@@ -896,7 +916,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         return EXIT_OK
     except AASError as err:  # bad input a command did not catch itself: still no traceback
-        _print_err(f"aas-plan {args.command}: error: {err}")
+        _error(err)
         return EXIT_BAD_INPUT
     except Exception as err:  # a bug, not the input: say so, and how to see where
         if os.environ.get("AAS_DEBUG"):

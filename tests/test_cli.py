@@ -179,9 +179,7 @@ def test_uncaught_errors_are_bad_input_or_a_reported_bug_never_a_traceback(
 
     monkeypatch.setattr(cli, "plan", bad_input)
     assert main(["plan", str(TASK)]) == 2
-    assert (
-        capsys.readouterr().err.strip() == "aas-plan plan: error: seg.json: segments.0.op: unknown operator"
-    )
+    assert capsys.readouterr().err.strip() == "seg.json: error: segments.0.op: unknown operator"
 
     def bug(*_: object, **__: object) -> None:
         raise ZeroDivisionError("division by zero")
@@ -190,6 +188,40 @@ def test_uncaught_errors_are_bad_input_or_a_reported_bug_never_a_traceback(
     assert main(["plan", str(TASK)]) == 4
     err = capsys.readouterr().err
     assert "internal error: ZeroDivisionError" in err and "Traceback" not in err and "report" in err
+
+
+def test_bad_demo_side_input_is_refused_naming_the_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    broken, seg, junk = tmp_path / "broken.hdf5", tmp_path / "seg.json", tmp_path / "junk.json"
+    broken.write_bytes(b"not hdf5")
+    seg.write_text(
+        json.dumps(
+            [
+                {
+                    "demo": "demo_0",
+                    "T": 10,
+                    "segments": [{"op": "pick", "args": ["a", "b"], "start": 0, "end": 9}],
+                }
+            ]
+        )
+    )
+    junk.write_text('{"demo": "demo_0", "T": 10, "segments": [{"op": "pick", "start": "soon"}]}')
+    cases = [
+        (["segment", str(broken)], broken),
+        (["atoms", str(broken)], broken),
+        (["verify", str(broken), "--segments", str(seg)], broken),
+        (["verify", str(broken), "--segments", str(junk)], junk),
+        (["validate", str(junk), "--plan", str(seg)], junk),
+        (["metrics", str(junk), str(seg)], junk),
+        (["perturb", str(broken), "-o", str(tmp_path / "out.hdf5")], broken),
+        (["segment", str(tmp_path / "missing.hdf5")], tmp_path / "missing.hdf5"),
+    ]
+    for argv, named in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert err and err[0].startswith(f"{named}: error: "), (argv, err)
+        assert not any("Traceback" in line for line in err)
 
 
 def test_the_api_takes_paths() -> None:
