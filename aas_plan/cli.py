@@ -81,9 +81,10 @@ def _print_err(text: str) -> None:
 _LOCATED = re.compile(r"(?P<where>[^\s:'\"][^:\n]*?(?::\d+){0,2}): (?P<message>.*)", re.S)
 
 
-def _error(err: object) -> None:
+def _error(err: object, about: str | None = None) -> None:
     """One error line in the one format, ``FILE[:LINE:COL]: error: MESSAGE``: the file the message
-    starts with, else the command (``aas-plan plan: error: …``, as argparse says it)."""
+    starts with, else ``about`` (the file the command was reading), else the command
+    (``aas-plan plan: error: …``, as argparse says it)."""
     text = str(err)
     found = _LOCATED.fullmatch(text)
     if found and found["message"].startswith("error:"):  # already so (a BDDLError)
@@ -91,7 +92,7 @@ def _error(err: object) -> None:
     elif found and ("/" in found["where"] or "." in found["where"]):
         _print_err(f"{found['where']}: error: {found['message']}")
     else:
-        _print_err(f"aas-plan {_NOTES.command}: error: {text}")
+        _print_err(f"{about or 'aas-plan ' + _NOTES.command}: error: {text}")
 
 
 def cmd_parse(args: argparse.Namespace) -> int:
@@ -332,7 +333,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
     try:
         segmentations = load_segmentations(args.segments)
     except SegmentationError as err:
-        _print_err(f"{args.segments}: error: {err}")
+        _error(err, args.segments)
         return EXIT_BAD_INPUT
     if args.demo:
         segmentations = [s for s in segmentations if s.demo == args.demo] or segmentations[:1]
@@ -353,7 +354,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
                 try:
                     reports.append(verify(demos[demo_id], segmentation, scene))
                 except SegmentationError as err:
-                    _print_err(f"{args.segments}: error: {err}")
+                    _error(err, args.segments)
                     return EXIT_BAD_INPUT
     except (DemoFileError, SimError) as err:
         _error(err)
@@ -368,7 +369,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_atoms(args: argparse.Namespace) -> int:
     """``aas-plan atoms DEMO.hdf5 --frames 0,50,100``: the truth table of the scene's atoms."""
     try:
-        frames = [int(x) for x in args.frames.split(",")] if args.frames else None
+        frames = args.frames
         with DemoFile(args.demo_file) as demos:
             scene = _demo_scene(args.demo_file, args.bddl, demos)
             if scene is None:
@@ -520,6 +521,14 @@ def _seconds(text: str) -> float:
     return value
 
 
+def _frame_list(text: str) -> list[int]:
+    """An argparse type: ``0,60,120``."""
+    try:
+        return [int(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated frame numbers, got {text!r}") from None
+
+
 def _stretch(text: str) -> float:
     """An argparse type: a slow-down factor, 1 or more."""
     try:
@@ -565,6 +574,12 @@ def cmd_perturb(args: argparse.Namespace) -> int:
         return EXIT_BAD_INPUT
     for why in report.dropped:
         print(f"  dropped {why}")
+    if report.path is None and all(why.endswith("no ground-truth segmentation") for why in report.dropped):
+        _print_err(
+            f"{args.demo_file}: error: no demo has a ground-truth segmentation to carry through"
+            " the retiming (aas-plan generate writes them)"
+        )
+        return EXIT_BAD_INPUT
     if report.path is None:
         _print_err(f"{args.demo_file}: no demo is left a success after retiming; nothing written")
         return EXIT_REJECTED
@@ -619,8 +634,8 @@ def cmd_segment(args: argparse.Namespace) -> int:
                     results.append({"demo": demo_id, "rejected": list(result.reasons)})
                     if not (args.json or args.output):
                         print(str(result))
-    except (DemoFileError, SimError, KeyError) as err:
-        _error(err)
+    except (DemoFileError, SimError, KeyError) as err:  # SimError: the task names what the scene lacks
+        _error(err if not isinstance(err, KeyError) else err.args[0], args.demo_file)
         return EXIT_BAD_INPUT
     if args.json or args.output:  # always a list, which validate, metrics and verify all read
         _emit_json(results, args.output)
@@ -794,7 +809,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "atoms", help="print the truth table of a demo's atoms at some frames")
     p.add_argument("demo_file", metavar="DEMO.hdf5")
-    p.add_argument("--frames", help="comma-separated frame indices (default: first and last)")
+    p.add_argument(
+        "--frames", type=_frame_list, help="comma-separated frame indices (default: first and last)"
+    )
     p.add_argument("--demo", help="demo group (default: the first)")
     p.add_argument("--bddl", metavar="FILE", help="the task (default: the file's bddl_file_name)")
     p.add_argument("--json", action="store_true", help="print the table as JSON")
