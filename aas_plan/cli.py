@@ -698,6 +698,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
             progress=progress,
             backend=args.backend,
             durations=durations,
+            mimicgen=args.mimicgen,
         )
     except BackendError as err:
         _error(err)
@@ -909,6 +910,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--frames", action="store_true", help="also write per-segment frame folders (needs images)"
+    )
+    p.add_argument(
+        "--mimicgen",
+        action="store_true",
+        help="also write MimicGen source demos (datagen_info per subtask) to OUT/mimicgen/",
     )
     p.set_defaults(run=cmd_batch)
     for command in sub.choices.values():

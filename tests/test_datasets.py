@@ -221,3 +221,48 @@ def test_task_of_a_demo_file_falls_back_to_the_stored_bddl(tmp_path: Path) -> No
         assert demos.task("mine.bddl") == ("mine.bddl", None)
     with DemoFile(bare) as demos, pytest.raises(DemoFileError, match="names no BDDL task"):
         demos.task()
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_batch_writes_mimicgen_source_demos_split_at_the_verified_boundaries(
+    generated: dict[str, Any], tmp_path: Path
+) -> None:
+    import shutil
+
+    import h5py
+
+    from aas_plan.cli import main
+
+    _, report = generated["bowl"]
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    shutil.copy(report.path, folder / "bowl.hdf5")
+    assert main(["batch", str(folder), "-o", str(tmp_path / "out"), "--mimicgen"]) == 0
+    entries = read_manifest(tmp_path / "out" / "manifest.jsonl")
+    starts = {(e["demo"], e["index"]): int(e["start"]) for e in entries}  # type: ignore[call-overload]
+    with h5py.File(tmp_path / "out" / "mimicgen" / "bowl.hdf5", "r") as h5:
+        data = h5["data"]
+        assert json.loads(data.attrs["env_args"])["env_name"] == "libero_tabletop_manipulation"
+        assert list(json.loads(data.attrs["subtasks"])) == ["pick_1", "place_on_1"]
+        assert len(data) == len({d for d, _ in starts}) >= 1
+        for name in data:
+            demo, info = data[name], data[name]["datagen_info"]
+            T = demo["states"].shape[0]
+            signal = info["subtask_term_signals/pick_1"][:]
+            rise = int(np.flatnonzero(np.diff(signal) == 1)[0]) + 1  # the first 0 -> 1
+            assert rise == starts[(demo.attrs["source_demo"], 1)]  # where the verified place begins
+            assert set(np.unique(signal)) == {0, 1} and "place_on_1" not in info["subtask_term_signals"]
+            eef, target = info["eef_pose"][:], info["target_pose"][:]
+            assert eef.shape == target.shape == (T, 4, 4)
+            np.testing.assert_allclose(eef[:, :3, 3], demo["obs/ee_pos"][:], atol=1e-9)  # the grip site
+            actions = demo["actions"][:]
+            np.testing.assert_allclose(target[:, :3, 3] - eef[:, :3, 3], actions[:, :3] * 0.05, atol=1e-9)
+            np.testing.assert_array_equal(info["gripper_action"][:], actions[:, 6:7])
+            bowl = info["object_poses/akita_black_bowl_1"][:]
+            assert bowl.shape == (T, 4, 4)
+            rotations = bowl[:, :3, :3]
+            np.testing.assert_allclose(
+                rotations @ rotations.transpose(0, 2, 1), np.tile(np.eye(3), (T, 1, 1)), atol=1e-6
+            )
+            assert np.linalg.norm(bowl[-1, :3, 3] - bowl[0, :3, 3]) > 0.05  # the bowl was carried

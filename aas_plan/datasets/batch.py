@@ -16,16 +16,18 @@ from pathlib import Path
 from typing import Any, Literal
 
 from aas_plan.datasets.export import ExportSummary, export
-from aas_plan.datasets.slicing import SliceResult, demo_scene, slice_file
+from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
 from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
 from aas_plan.segments.durations import DurationModel
-from aas_plan.segments.model import Segmentation
+from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoFile
 from aas_plan.sim.segmenter import StateSegmenter
 
 #: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
 DURATIONS_FILE = "durations.json"
+#: Where a batch writes MimicGen source demos (``mimicgen=True``), in the dataset folder.
+MIMICGEN_DIR = "mimicgen"
 
 
 @dataclass
@@ -184,10 +186,13 @@ def run_batch(
     progress: Callable[[str, SliceResult | str], None] | None = None,
     backend: Backend = "process",
     durations: DurationModel | None = None,
+    mimicgen: bool = False,
 ) -> BatchReport:
     """Slice every demo file under ``folder`` on ``workers`` processes (``backend="process"``) or Ray
     tasks (``backend="ray"``) and export what passes to ``out``. Stage III checks lengths against
-    ``durations``, or, when None, bounds fitted to the folder in a first pass."""
+    ``durations``, or, when None, bounds fitted to the folder in a first pass. With ``mimicgen``,
+    each file's demos whose every step verified are also written as MimicGen source demos,
+    ``out/mimicgen/<file>.hdf5`` (`aas_plan.datasets.mimicgen`)."""
     if backend not in BACKENDS:
         raise BackendError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     files = demo_files(folder, out)
@@ -217,5 +222,38 @@ def run_batch(
     report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
     Path(out).mkdir(parents=True, exist_ok=True)
     durations.save(Path(out) / DURATIONS_FILE)
+    if mimicgen:
+        for result in report.results:
+            _mimicgen_file(result, Path(out) / MIMICGEN_DIR)
     report.export_seconds = time.perf_counter() - start
     return report
+
+
+def _mimicgen_file(result: SliceResult, folder: Path) -> Path | None:
+    """The MimicGen source file of one sliced file: its demos whose every step was kept."""
+    from aas_plan.datasets.mimicgen import write_mimicgen
+
+    by_demo: dict[str, list[AtomicSegment]] = {}
+    for seg in result.segments:
+        by_demo.setdefault(seg.demo, []).append(seg)
+    with DemoFile(result.source) as demos:
+        scene = demo_scene(demos)
+        lengths = {d: demos[d].T for d in by_demo}
+    found = plan(scene)
+    if isinstance(found, NoPlan):
+        return None
+    whole = {
+        demo: Segmentation(
+            demo=demo,
+            T=lengths[demo],
+            segments=tuple(
+                Segment(op=s.op, args=s.args, start=s.start, end=s.end, confidence=s.confidence)
+                for s in sorted(segs, key=lambda s: s.index)
+            ),
+        )
+        for demo, segs in by_demo.items()
+        if len(segs) == len(found.steps)
+    }
+    if not whole:
+        return None
+    return write_mimicgen(result.source, folder / Path(result.source).name, whole, scene, found)
