@@ -151,6 +151,12 @@ def test_cli_batch_skips_a_bad_file(generated: dict[str, Any], tmp_path: Path) -
     assert [e["op"] for e in entries] == ["open"]
     assert main(["batch", str(folder), "-o", str(tmp_path / "out")]) == 1
     assert len(read_manifest(tmp_path / "out" / "manifest.jsonl")) == 1  # resumed, not duplicated
+    made = json.loads((tmp_path / "out" / "provenance.json").read_text())  # what it came from, and how
+    assert made["what"] == "aas-plan batch" and made["versions"]["aas_plan"]
+    assert [Path(s["file"]).name for s in made["sources"]] == ["drawer.hdf5"]
+    assert made["sources"][0]["segments"] == [e["key"] for e in entries]
+    assert list(made["failed"]) == [str(folder / "broken.hdf5")]
+    assert made["settings"]["durations_fitted"] is True and "open" in made["settings"]["durations"]["classes"]
     # the duration bounds Stage III used (fitted to the folder: one demo is too few to move them)
     from aas_plan.segments.durations import DurationModel
 

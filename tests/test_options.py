@@ -192,6 +192,11 @@ def test_cli_generate_writes_a_file(tmp_path: Path, libero_task: Callable[[str, 
         assert code == (0 if len(demos) else 1)
         for demo in demos:
             assert demo.attrs["segmentation"]["segments"][0]["op"] == "turn_on"
+        written = len(demos)
+    stats = json.loads((tmp_path / "stove.generation.json").read_text())  # beside the data
+    assert stats["what"] == "aas-plan generate" and stats["attempts"] == 1
+    assert stats["successes"] == written and stats["versions"]["mujoco"]
+    assert stats["settings"]["init"] == "libero" and len(stats["recoveries"]) == 1
 
 
 def _box_map(lo: tuple[float, float], hi: tuple[float, float], top: float) -> HeightMap:

@@ -19,6 +19,7 @@ from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
 from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
+from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoFile
@@ -28,6 +29,8 @@ from aas_plan.sim.segmenter import StateSegmenter
 DURATIONS_FILE = "durations.json"
 #: Where a batch writes MimicGen source demos (``mimicgen=True``), in the dataset folder.
 MIMICGEN_DIR = "mimicgen"
+#: Where a batch says what it was made from and with (`aas_plan.provenance`).
+PROVENANCE_FILE = "provenance.json"
 
 
 @dataclass
@@ -200,6 +203,7 @@ def run_batch(
     done: dict[str, SliceResult | str] = {}
     run = _on_ray if backend == "ray" else _in_processes
     start = time.perf_counter()
+    fitted = durations is None
     if durations is None:
         per_file = [found for _, found in run(files, workers, _cut) if not isinstance(found, str)]
         cuts = [c for _, found in per_file for c in found]
@@ -225,6 +229,31 @@ def run_batch(
     if mimicgen:
         for result in report.results:
             _mimicgen_file(result, Path(out) / MIMICGEN_DIR)
+    write_provenance(
+        Path(out) / PROVENANCE_FILE,
+        "aas-plan batch",
+        folder=os.fspath(folder),
+        sources=[
+            {
+                "file": r.source,
+                "demos": r.demos,
+                "rejected": dict(r.rejected),
+                "left_out": dict(r.left_out),
+                "segments": [s.key for s in r.segments],
+            }
+            for r in report.results
+        ],
+        failed=report.failed,
+        settings={
+            "durations": report.durations,
+            "durations_fitted": fitted,
+            "min_confidence": min_confidence,
+            "frames": frames,
+            "mimicgen": mimicgen,
+            "backend": backend,
+            "workers": workers,
+        },
+    )
     report.export_seconds = time.perf_counter() - start
     return report
 

@@ -21,6 +21,7 @@ from aas_plan.options.execute import MAX_RECOVERIES, Episode, execute
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan
+from aas_plan.provenance import write_provenance
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import control_env
@@ -356,6 +357,32 @@ def generate(
                 "generator": "aas_plan.options",
             },
         )
-    return GenerationReport(
+    report = GenerationReport(
         written, scene.task_name, n, successes, tuple(failures), tuple(recoveries), frames
     )
+    if out is not None:  # the run's statistics and settings beside the data, whatever was kept
+        write_provenance(
+            stats_path(out),
+            "aas-plan generate",
+            task=scene.task_name,
+            bddl=path,
+            written=None if written is None else os.fspath(written),
+            attempts=n,
+            successes=successes,
+            failures=list(failures),
+            recoveries=list(recoveries),
+            frames=frames,
+            settings={
+                "seed": seed,
+                "init": init,
+                "images": images,
+                "keep_failures": keep_failures,
+                "max_recoveries": max_recoveries,
+            },
+        )
+    return report
+
+
+def stats_path(out: str | os.PathLike[str]) -> Path:
+    """Where `generate` writes a run's statistics: ``OUT.hdf5`` → ``OUT.generation.json``."""
+    return Path(out).with_suffix(".generation.json")
