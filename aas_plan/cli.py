@@ -9,7 +9,7 @@ import os
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -142,7 +142,11 @@ def _scene_or_exit(path: str, strict: bool = False) -> Scene | None:
 
 def _emit_json(data: object, output: str | None) -> None:
     """JSON to stdout, or written atomically to ``output`` (and say so)."""
-    text = json.dumps(data, indent=2) + "\n"
+    _emit(json.dumps(data, indent=2) + "\n", output)
+
+
+def _emit(text: str, output: str | None) -> None:
+    """Text to stdout, or written atomically to ``output`` (and say so)."""
     if output:
         write_text_atomic(output, text)
         print(f"wrote {output}")
@@ -222,12 +226,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         _print_err("aas-plan plan: error: -o writes --format json or pddl, not text")
         return EXIT_BAD_INPUT
     if form == "pddl":
-        text = result.pddl_text()
-        if args.output:
-            write_text_atomic(args.output, text)
-            print(f"wrote {args.output}")
-        else:
-            sys.stdout.write(text)
+        _emit(result.pddl_text(), args.output)
         return EXIT_OK if result.valid else EXIT_NO_PLAN
     if form == "json":
         _emit_json(result.to_json_dict(), args.output)
@@ -499,26 +498,25 @@ def _positive(text: str) -> int:
     return value
 
 
-def _unit(text: str) -> float:
-    """An argparse type: a number in [0, 1]."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a number from 0 to 1, got {value}")
-    return value
+def _number(ok: Callable[[float], bool], parse: str, bound: str) -> Callable[[str], float]:
+    """An argparse type: a number for which ``ok`` holds; ``parse`` and ``bound`` say what was
+    expected when the text is no number, or the number is out of bounds."""
+
+    def convert(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{parse}, got {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"{bound}, got {value}")
+        return value
+
+    return convert
 
 
-def _seconds(text: str) -> float:
-    """An argparse type: a time limit, more than 0 seconds."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected more than 0 seconds, got {value}")
-    return value
+_unit = _number(lambda v: 0.0 <= v <= 1.0, "expected a number from 0 to 1", "expected a number from 0 to 1")
+_seconds = _number(lambda v: v > 0, "expected a number of seconds", "expected more than 0 seconds")
+_stretch = _number(lambda v: v >= 1.0, "expected a number", "expected 1 or more (1.6: motion 1.6x slower)")
 
 
 def _frame_list(text: str) -> list[int]:
@@ -527,17 +525,6 @@ def _frame_list(text: str) -> list[int]:
         return [int(x) for x in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated frame numbers, got {text!r}") from None
-
-
-def _stretch(text: str) -> float:
-    """An argparse type: a slow-down factor, 1 or more."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not value >= 1.0:
-        raise argparse.ArgumentTypeError(f"expected 1 or more (1.6: motion 1.6x slower), got {value}")
-    return value
 
 
 def _frame_range(text: str) -> tuple[int, int]:

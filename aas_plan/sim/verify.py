@@ -204,8 +204,7 @@ class SchemaFacts:
 
 def bind(op: Operator, args: Sequence[str], problem: Problem, static: set[str]) -> dict[str, str]:
     """Visible arguments plus implied ones, found from the scene's static facts."""
-    visible = [p.name for p in op.params if not p.implied]
-    binding = dict(zip(visible, args, strict=True))
+    binding = dict(zip((p.name for p in op.visible_params), args, strict=True))
     statics = tuple(x for x in op.pre if x.predicate in static)
     for found in FactIndex(problem.init).matches(statics, binding):
         return found
@@ -246,7 +245,7 @@ def check_fits(
         except KeyError:
             names = ", ".join(o.name for o in schema.operators)
             raise SegmentationError(f"{label}: unknown operator {seg.op!r}; the schema has {names}") from None
-        visible = [p.name for p in op.params if not p.implied]
+        visible = [p.name for p in op.visible_params]
         if len(seg.args) != len(visible):
             raise SegmentationError(
                 f"{label}: {seg.op} takes {len(visible)} argument(s) ({' '.join(visible)}),"
