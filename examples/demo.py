@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         from aas_plan.datasets import export, slice_file
         from aas_plan.options.generate import generate
         from aas_plan.segments import compare
-        from aas_plan.segments.model import Segment, Segmentation
+        from aas_plan.segments.model import Segmentation
         from aas_plan.sim import DemoFile
     except ImportError as err:
         print(f"\nLIBERO is not installed ({err}): pip install -e '.[libero]' to run the rest")
@@ -77,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"the rollout failed: {'; '.join(report.failures)}")
         return 1
     with DemoFile(report.path) as demos:
-        demo = demos[demos.demo_ids[0]]
+        demo_id = demos.demo_ids[0]
+        demo = demos[demo_id]
         truth = Segmentation.from_data(demo.attrs["segmentation"])
         T = demo.T
     print(f"demo      {report.path}: {T} frames, LIBERO judges it a success")
@@ -93,8 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         name = f"{seg.index + 1}. {seg.op}({', '.join(seg.args)})"
         frames, own = f"{seg.start}–{seg.end}", f"({gold.start}–{gold.end})"
         print(f"  {name:<56} {frames:<9} {own:<11} {seg.confidence:>5.2f}  {verdict}")
-    cut = tuple(Segment(op=s.op, args=s.args, start=s.start, end=s.end) for s in sliced.segments)
-    metrics = compare(Segmentation(demo=truth.demo, T=T, segments=cut), truth)
+    metrics = compare(sliced.segmentations[demo_id], truth)
     print(f"  against the truth: IoU_idx {metrics.iou:.3f}, start MAE {metrics.mae_start:.1f} frames")
     dataset = export(sliced.segments, out / "atomic")
     print(f"\ndataset   {dataset.hdf5} ({dataset.total} atomic demos), manifest {dataset.manifest}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -16,12 +17,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 from aas_plan.datasets.export import ExportSummary, export
-from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
+from aas_plan.datasets.slicing import SliceResult, demo_scene, slice_file
 from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
 from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
-from aas_plan.segments.model import Segment, Segmentation
+from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import DemoFile
 from aas_plan.sim.segmenter import StateSegmenter
 
@@ -262,27 +263,13 @@ def _mimicgen_file(result: SliceResult, folder: Path) -> Path | None:
     """The MimicGen source file of one sliced file: its demos whose every step was kept."""
     from aas_plan.datasets.mimicgen import write_mimicgen
 
-    by_demo: dict[str, list[AtomicSegment]] = {}
-    for seg in result.segments:
-        by_demo.setdefault(seg.demo, []).append(seg)
+    kept = Counter(seg.demo for seg in result.segments)
+    whole = {d: s for d, s in result.segmentations.items() if kept[d] == len(s.segments)}
+    if not whole:
+        return None
     with DemoFile(result.source) as demos:
         scene = demo_scene(demos)
-        lengths = {d: demos[d].T for d in by_demo}
     found = plan(scene)
     if isinstance(found, NoPlan):
-        return None
-    whole = {
-        demo: Segmentation(
-            demo=demo,
-            T=lengths[demo],
-            segments=tuple(
-                Segment(op=s.op, args=s.args, start=s.start, end=s.end, confidence=s.confidence)
-                for s in sorted(segs, key=lambda s: s.index)
-            ),
-        )
-        for demo, segs in by_demo.items()
-        if len(segs) == len(found.steps)
-    }
-    if not whole:
         return None
     return write_mimicgen(result.source, folder / Path(result.source).name, whole, scene, found)

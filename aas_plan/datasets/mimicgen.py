@@ -34,7 +34,7 @@ from aas_plan.planning.result import Plan
 from aas_plan.segments.model import Segmentation, SegmentationError
 from aas_plan.sim.assets import compile_model
 from aas_plan.sim.demos import Demo, DemoFile
-from aas_plan.sim.proprio import EEF_SITE
+from aas_plan.sim.proprio import EEF_SITE, kinematics
 
 MAX_DPOS, MAX_DROT = 0.05, 0.5  # robosuite's OSC_POSE output limits: an action of 1 is this much
 
@@ -63,23 +63,22 @@ def datagen_info(demo: Demo, segmentation: Segmentation, scene: Scene, plan: Pla
             f" T={segmentation.T}) is not one of this demo ({demo.T} frames) and plan ({len(plan)} steps)"
         )
     model = compile_model(demo.model_xml)
-    data = mujoco.MjData(model)
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, EEF_SITE)
     bodies = {}
     for name in scene.objects:
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{name}_main")
-        bodies[name] = body if body >= 0 else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
-    states = np.asarray(demo.states)
-    T = len(states)
-    eef = np.zeros((T, 4, 4))
-    objects = {name: np.zeros((T, 4, 4)) for name, body in bodies.items() if body >= 0}
-    for t, state in enumerate(states):
-        data.qpos[:] = state[1 : 1 + model.nq]
-        mujoco.mj_kinematics(model, data)
-        eef[t] = _poses(data.site_xpos[site][None], data.site_xmat[site].reshape(1, 3, 3))[0]
-        for name in objects:
-            body = bodies[name]
-            objects[name][t] = _poses(data.xpos[body][None], data.xmat[body].reshape(1, 3, 3))[0]
+        body = body if body >= 0 else mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+        if body >= 0:
+            bodies[name] = body
+    index = np.array(list(bodies.values()), dtype=int)
+    T = demo.T
+    eef_pos, eef_rot = np.zeros((T, 3)), np.zeros((T, 3, 3))
+    obj_pos, obj_rot = np.zeros((T, len(index), 3)), np.zeros((T, len(index), 3, 3))
+    for t, data in enumerate(kinematics(model, np.asarray(demo.states))):
+        eef_pos[t], eef_rot[t] = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
+        obj_pos[t], obj_rot[t] = data.xpos[index], data.xmat[index].reshape(-1, 3, 3)
+    eef = _poses(eef_pos, eef_rot)
+    objects = {name: _poses(obj_pos[:, i], obj_rot[:, i]) for i, name in enumerate(bodies)}
     actions = np.asarray(demo.dataset("actions"), dtype=float)
     turn = Rotation.from_rotvec(actions[:, 3:6] * MAX_DROT).as_matrix()
     target = _poses(eef[:, :3, 3] + actions[:, :3] * MAX_DPOS, turn @ eef[:, :3, :3])

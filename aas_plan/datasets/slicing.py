@@ -46,11 +46,12 @@ class AtomicSegment(BaseModel):
 
 @dataclass
 class SliceResult:
-    """Segments of one file; the demos whose segmentation was rejected, and the segments left
-    out (``demo_i/k``) for failing verification, each with why."""
+    """Segments of one file; each accepted demo's whole segmentation; the demos whose segmentation
+    was rejected, and the segments left out (``demo_i/k``) for failing verification, each with why."""
 
     source: str
     segments: list[AtomicSegment] = field(default_factory=list)
+    segmentations: dict[str, Segmentation] = field(default_factory=dict)
     rejected: dict[str, tuple[str, ...]] = field(default_factory=dict)
     left_out: dict[str, tuple[str, ...]] = field(default_factory=dict)
     demos: int = 0
@@ -92,6 +93,7 @@ def slice_file(
             if not isinstance(seg, Segmentation):
                 result.rejected[demo.demo_id] = seg.reasons
                 continue
+            result.segmentations[demo.demo_id] = seg
             report = verify(demo, seg, scene, replay=replay)
             failing = {
                 s.index: tuple(c.atom for c in (*s.pre, *s.post) if not c.passed) for s in report.segments

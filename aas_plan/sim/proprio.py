@@ -7,6 +7,7 @@ observables are (``robot0_joint_pos``, ``robot0_gripper_qpos``, ``robot0_eef_pos
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import replace
 
 import mujoco
@@ -51,6 +52,16 @@ def _qpos_addresses(model: mujoco.MjModel, names: tuple[str, ...]) -> np.ndarray
     return np.asarray(out, dtype=int)
 
 
+def kinematics(model: mujoco.MjModel, states: np.ndarray) -> Iterator[mujoco.MjData]:
+    """For each of LIBERO's flattened states (rows of ``[time, qpos, qvel]``), the model's poses
+    at it: one ``MjData`` after forward kinematics, reused from state to state."""
+    data = mujoco.MjData(model)
+    for qpos in np.asarray(states, dtype=float)[:, 1 : 1 + model.nq]:
+        data.qpos[:] = qpos
+        mujoco.mj_kinematics(model, data)
+        yield data
+
+
 def proprio(model: mujoco.MjModel, states: np.ndarray) -> dict[str, np.ndarray]:
     """LIBERO's low-dim datasets for ``states`` (LIBERO's flattened ``[time, qpos, qvel]`` rows of
     ``model``), by their paths in a demo group: ``obs/joint_states`` (7), ``obs/gripper_states``
@@ -64,13 +75,10 @@ def proprio(model: mujoco.MjModel, states: np.ndarray) -> dict[str, np.ndarray]:
     hand = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, HAND_BODY)
     if site < 0 or hand < 0:
         raise SimError(f"the model has no {EEF_SITE!r} site or {HAND_BODY!r} body: not a LIBERO Panda scene")
-    data = mujoco.MjData(model)
     qpos = states[:, 1 : 1 + model.nq]
     ee_pos = np.zeros((len(states), 3))
     quat = np.zeros((len(states), 4))
-    for i, row in enumerate(qpos):
-        data.qpos[:] = row
-        mujoco.mj_kinematics(model, data)
+    for i, data in enumerate(kinematics(model, states)):
         ee_pos[i] = data.site_xpos[site]
         quat[i] = np.roll(data.xquat[hand], -1)  # MuJoCo's wxyz as robosuite's xyzw
     ee_ori = axis_angle(quat)
