@@ -23,7 +23,7 @@ $(DEMO): pyproject.toml | $(BIN)/python
 	touch $@ $(CORE)
 
 $(TEST): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames,ray,notebooks]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,libero,planners,frames,lerobot,ray,notebooks]'
 	touch $@ $(CORE) $(DEMO)
 
 # The whole method on one task: plan, one demonstration in LIBERO, its segments and their checks.

@@ -17,20 +17,36 @@ def default_mode(folder: bool = False) -> int:
     return (0o777 if folder else 0o666) & ~mask
 
 
+class PendingFile:
+    """A temp file beside ``path``, for a writer that spans calls: `commit` gives it the usual
+    permissions and renames it over ``path``; `discard` removes it (the old file stays)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp", dir=self.path.parent)
+        os.close(fd)
+        self.tmp = Path(tmp)
+
+    def commit(self) -> Path:
+        os.chmod(self.tmp, default_mode())
+        os.replace(self.tmp, self.path)
+        return self.path
+
+    def discard(self) -> None:
+        self.tmp.unlink(missing_ok=True)
+
+
 @contextmanager
 def atomic_target(path: str | os.PathLike[str]) -> Iterator[Path]:
     """A temp file beside ``path`` to write to; on success it gets the usual permissions and is
     renamed over ``path``, on failure it is removed (the old file, if any, stays untouched)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
+    pending = PendingFile(path)
     try:
-        yield Path(tmp)
-        os.chmod(tmp, default_mode())
-        os.replace(tmp, target)
+        yield pending.tmp
+        pending.commit()
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        pending.discard()
         raise
 
 

@@ -487,7 +487,22 @@ def cmd_generate(args: argparse.Namespace) -> int:
     )
     for failure in report.failures:
         print(f"  failed: {failure}")
+    if report.failed_path is not None:
+        print(f"kept the failed rollouts in {report.failed_path}")
     return EXIT_OK if report.successes else EXIT_REJECTED
+
+
+def _formats(text: str) -> list[str]:
+    """An argparse type: batch output formats, comma-separated."""
+    from aas_plan.datasets.batch import FORMATS
+
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in FORMATS]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown format {', '.join(unknown) or repr(text)}: expected {', '.join(FORMATS)}"
+        )
+    return names
 
 
 def _positive(text: str) -> int:
@@ -633,6 +648,8 @@ def cmd_batch(args: argparse.Namespace) -> int:
     """``aas-plan batch DIR -o OUT [--workers N] [--backend process|ray]``: slice every demo file of DIR
     into the dataset OUT."""
     from aas_plan.datasets.batch import BackendError, demo_files, run_batch
+    from aas_plan.datasets.lerobot import LeRobotError
+    from aas_plan.datasets.video import VideoError
 
     if not Path(args.folder).is_dir():
         _print_err(f"{args.folder}: error: not a folder")
@@ -685,9 +702,10 @@ def cmd_batch(args: argparse.Namespace) -> int:
             progress=progress,
             backend=args.backend,
             durations=durations,
-            mimicgen=args.mimicgen,
+            formats=tuple(dict.fromkeys(args.formats or ["hdf5"])),
+            whole_demos=args.whole_demos,
         )
-    except BackendError as err:
+    except (BackendError, LeRobotError, VideoError) as err:
         _error(err)
         return EXIT_BAD_INPUT
     print(report.table())
@@ -822,7 +840,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--images", action="store_true", help="also record agentview and wrist images (needs rendering)"
     )
     p.add_argument(
-        "--keep-failures", action="store_true", help="write failed rollouts too (attr success=false)"
+        "--keep-failures",
+        action="store_true",
+        help="keep failed rollouts too, in OUT.failures.hdf5 beside OUT (batch skips that file)",
     )
     p.add_argument(
         "--max-recoveries",
@@ -899,9 +919,19 @@ def build_parser() -> argparse.ArgumentParser:
         "--frames", action="store_true", help="also write per-segment frame folders (needs images)"
     )
     p.add_argument(
-        "--mimicgen",
+        "--format",
+        dest="formats",
+        type=_formats,
+        action="extend",
+        metavar="FORMAT[,FORMAT]",
+        help="what to write (repeatable; default hdf5): hdf5 (OUT/atomic.hdf5 + manifest.jsonl),"
+        " lerobot (LeRobot v3.0, OUT/lerobot/), lerobot-v2.1 (OUT/lerobot-v2.1/), mimicgen"
+        " (MimicGen source demos with datagen_info per subtask, OUT/mimicgen/)",
+    )
+    p.add_argument(
+        "--whole-demos",
         action="store_true",
-        help="also write MimicGen source demos (datagen_info per subtask) to OUT/mimicgen/",
+        help="LeRobot: one episode per demo, subtask language per frame (default: one per atomic segment)",
     )
     p.set_defaults(run=cmd_batch)
     for command in sub.choices.values():

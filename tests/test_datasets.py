@@ -244,7 +244,7 @@ def test_batch_writes_mimicgen_source_demos_split_at_the_verified_boundaries(
     folder = tmp_path / "demos"
     folder.mkdir()
     shutil.copy(report.path, folder / "bowl.hdf5")
-    assert main(["batch", str(folder), "-o", str(tmp_path / "out"), "--mimicgen"]) == 0
+    assert main(["batch", str(folder), "-o", str(tmp_path / "out"), "--format", "hdf5,mimicgen"]) == 0
     entries = read_manifest(tmp_path / "out" / "manifest.jsonl")
     starts = {(e["demo"], e["index"]): int(e["start"]) for e in entries}  # type: ignore[call-overload]
     with h5py.File(tmp_path / "out" / "mimicgen" / "bowl.hdf5", "r") as h5:

@@ -3,6 +3,7 @@ recoveries recorded as what happened, β = the operator's effects, and rollouts 
 
 from __future__ import annotations
 
+import json
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -153,12 +154,25 @@ def test_with_no_recovery_left_a_step_never_starts_where_its_preconditions_fail(
         w.data.qvel[w.model.jnt_dofadr[joint]] = 0.0
         mujoco.mj_forward(w.model, w.data)
 
-    report = generate(task, 1, tmp_path / "demo.hdf5", disturb=shut_drawer, max_recoveries=0)
+    out = tmp_path / "demo.hdf5"
+    report = generate(task, 1, out, disturb=shut_drawer, max_recoveries=0, keep_failures=True)
     assert shut, "the bowl was never grasped"
     assert report.successes == 0
     assert len(report.failures) == 1
     assert f"place_in(akita_black_bowl_1, {region}): preconditions do not hold: " in report.failures[0]
     assert f"accessible({region})" in report.failures[0]
+    # the failed rollout is kept apart: the demo file holds successes only, and batch skips the other
+    assert report.failed_path == tmp_path / "demo.failures.hdf5"
+    with DemoFile(out) as demos:
+        assert len(demos) == 0
+    with DemoFile(report.failed_path) as failed:
+        assert failed.demo_ids == ["demo_0"]
+        assert not failed["demo_0"].attrs["success"]
+    stats = json.loads((tmp_path / "demo.generation.json").read_text())
+    assert stats["failed_rollouts"] == str(report.failed_path) and stats["successes"] == 0
+    from aas_plan.datasets.batch import demo_files
+
+    assert demo_files(tmp_path, tmp_path / "atomic") == [str(out)]
 
 
 @pytest.mark.libero

@@ -10,28 +10,39 @@ from __future__ import annotations
 import os
 import time
 from collections import Counter
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from aas_plan.datasets.episodes import demo_episodes, segment_episodes
 from aas_plan.datasets.export import ExportSummary, export
-from aas_plan.datasets.slicing import SliceResult, demo_scene, slice_file
+from aas_plan.datasets.lerobot import LeRobotSummary, Version, write_lerobot
+from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
 from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
 from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
-from aas_plan.sim.demos import DemoFile
+from aas_plan.sim.demos import FAILURES_SUFFIX, DemoFile
 from aas_plan.sim.segmenter import StateSegmenter
 
 #: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
 DURATIONS_FILE = "durations.json"
-#: Where a batch writes MimicGen source demos (``mimicgen=True``), in the dataset folder.
-MIMICGEN_DIR = "mimicgen"
 #: Where a batch says what it was made from and with (`aas_plan.provenance`).
 PROVENANCE_FILE = "provenance.json"
+
+Format = Literal["hdf5", "lerobot", "lerobot-v2.1", "mimicgen"]
+#: What a batch can write, and where in the dataset folder: the atomic HDF5 and its manifest
+#: (`aas_plan.datasets.export`), LeRobot v3.0 and v2.1 datasets (`aas_plan.datasets.lerobot`),
+#: and MimicGen source demos, one file per demo file (`aas_plan.datasets.mimicgen`).
+FORMATS: dict[Format, str] = {
+    "hdf5": ".",
+    "lerobot": "lerobot",
+    "lerobot-v2.1": "lerobot-v2.1",
+    "mimicgen": "mimicgen",
+}
 
 
 @dataclass
@@ -41,6 +52,10 @@ class BatchReport:
     results: list[SliceResult] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     export: ExportSummary | None = None
+    #: Per LeRobot format written, what was added.
+    lerobot: dict[str, LeRobotSummary] = field(default_factory=dict)
+    #: MimicGen source files written.
+    mimicgen: list[Path] = field(default_factory=list)
     #: The duration bounds Stage III used (fitted to the folder, or given).
     durations: dict[str, Any] = field(default_factory=dict)
     slice_seconds: float = 0.0  # wall time of plan → segment → validate → verify over all files
@@ -80,6 +95,11 @@ class BatchReport:
         ]
         if self.export is not None:
             rows.append(("exported", f"{self.export.written} new, {self.export.total} in the dataset"))
+        for name, done in self.lerobot.items():
+            video = f"; video {done.encode_rate:.0f} frames/s" if done.video_frames else ""
+            rows.append((name, f"{done.written} new episodes, {done.episodes} in {done.root}{video}"))
+        if self.mimicgen:
+            rows.append(("mimicgen", f"{len(self.mimicgen)} source files"))
         return "\n".join(f"{name:<24}{value}" for name, value in rows)
 
 
@@ -119,9 +139,14 @@ def _cut(path: str, bounds: dict[str, Any] | None = None) -> tuple[str, list[Seg
 
 
 def demo_files(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> list[str]:
-    """Every ``*.hdf5`` under ``folder``, in name order, but none of the dataset's own in ``out``."""
+    """Every ``*.hdf5`` under ``folder``, in name order, but none of the dataset's own in ``out``
+    and no file of failed rollouts (``*.failures.hdf5``, `generate`'s ``keep_failures``)."""
     inside = Path(out).resolve()
-    return sorted(str(p) for p in Path(folder).rglob("*.hdf5") if inside not in p.resolve().parents)
+    return sorted(
+        str(p)
+        for p in Path(folder).rglob("*.hdf5")
+        if inside not in p.resolve().parents and not p.name.endswith(FAILURES_SUFFIX)
+    )
 
 
 Backend = Literal["process", "ray"]
@@ -190,15 +215,20 @@ def run_batch(
     progress: Callable[[str, SliceResult | str], None] | None = None,
     backend: Backend = "process",
     durations: DurationModel | None = None,
-    mimicgen: bool = False,
+    formats: Sequence[Format] = ("hdf5",),
+    whole_demos: bool = False,
 ) -> BatchReport:
     """Slice every demo file under ``folder`` on ``workers`` processes (``backend="process"``) or Ray
-    tasks (``backend="ray"``) and export what passes to ``out``. Stage III checks lengths against
-    ``durations``, or, when None, bounds fitted to the folder in a first pass. With ``mimicgen``,
-    each file's demos whose every step verified are also written as MimicGen source demos,
-    ``out/mimicgen/<file>.hdf5`` (`aas_plan.datasets.mimicgen`)."""
+    tasks (``backend="ray"``) and write what passes to ``out`` in each of ``formats`` (`FORMATS`).
+    Stage III checks lengths against ``durations``, or, when None, bounds fitted to the folder in
+    a first pass. LeRobot datasets hold one episode per atomic segment, or with ``whole_demos``
+    one per demo whose every step was kept, its subtask language per frame; MimicGen source
+    demos are always whole demos whose every step was kept."""
     if backend not in BACKENDS:
         raise BackendError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
+    unknown = [f for f in formats if f not in FORMATS]
+    if unknown or not formats:
+        raise ValueError(f"unknown format {unknown or formats}: expected some of {', '.join(FORMATS)}")
     files = demo_files(folder, out)
     report = BatchReport()
     done: dict[str, SliceResult | str] = {}
@@ -224,12 +254,23 @@ def run_batch(
     report.slice_seconds = time.perf_counter() - start
     segments = [s for r in report.results for s in r.segments]
     start = time.perf_counter()
-    report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
+    if "hdf5" in formats:
+        report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
     Path(out).mkdir(parents=True, exist_ok=True)
     durations.save(Path(out) / DURATIONS_FILE)
-    if mimicgen:
+    confident = [s for s in segments if s.confidence >= min_confidence]
+    for name in ("lerobot", "lerobot-v2.1"):
+        if name in formats:
+            episodes = (
+                demo_episodes(report.results, confident) if whole_demos else segment_episodes(confident)
+            )
+            version: Version = "v3.0" if name == "lerobot" else "v2.1"
+            report.lerobot[name] = write_lerobot(episodes, Path(out) / FORMATS[name], version=version)
+    if "mimicgen" in formats:
         for result in report.results:
-            _mimicgen_file(result, Path(out) / MIMICGEN_DIR)
+            written = _mimicgen_file(result, confident, Path(out) / FORMATS["mimicgen"])
+            if written is not None:
+                report.mimicgen.append(written)
     write_provenance(
         Path(out) / PROVENANCE_FILE,
         "aas-plan batch",
@@ -250,7 +291,8 @@ def run_batch(
             "durations_fitted": fitted,
             "min_confidence": min_confidence,
             "frames": frames,
-            "mimicgen": mimicgen,
+            "formats": list(formats),
+            "whole_demos": whole_demos,
             "backend": backend,
             "workers": workers,
         },
@@ -259,11 +301,12 @@ def run_batch(
     return report
 
 
-def _mimicgen_file(result: SliceResult, folder: Path) -> Path | None:
-    """The MimicGen source file of one sliced file: its demos whose every step was kept."""
+def _mimicgen_file(result: SliceResult, segments: Sequence[AtomicSegment], folder: Path) -> Path | None:
+    """The MimicGen source file of one sliced file: its demos whose every step was kept (is
+    among ``segments``)."""
     from aas_plan.datasets.mimicgen import write_mimicgen
 
-    kept = Counter(seg.demo for seg in result.segments)
+    kept = Counter(seg.demo for seg in segments if seg.source == result.source)
     whole = {d: s for d, s in result.segmentations.items() if kept[d] == len(s.segments)}
     if not whole:
         return None

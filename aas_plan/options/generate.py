@@ -23,7 +23,7 @@ from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.provenance import write_provenance
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.sim.demos import DemoRecord, write_demo_file
+from aas_plan.sim.demos import FAILURES_SUFFIX, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import control_env
 from aas_plan.sim.proprio import with_proprio
 
@@ -254,6 +254,8 @@ class GenerationReport:
     recoveries: tuple[int, ...] = ()
     #: Frames simulated over every rollout, failed ones included.
     frames: int = 0
+    #: Where the failed rollouts were kept (``keep_failures``), if any were.
+    failed_path: Path | None = None
 
     @property
     def success_rate(self) -> float:
@@ -272,15 +274,17 @@ def generate(
     max_recoveries: int = MAX_RECOVERIES,
     disturb: Disturb | None = None,
 ) -> GenerationReport:
-    """Generate ``n`` rollouts of the task and write the successful ones (all with
-    ``keep_failures``) as LIBERO-format HDF5 with the ground-truth segmentation of each demo in
-    its ``segmentation`` attribute (JSON) and the hand-over frames in ``boundaries``."""
+    """Generate ``n`` rollouts of the task and write the successful ones as LIBERO-format HDF5
+    with the ground-truth segmentation of each demo in its ``segmentation`` attribute (JSON) and
+    the hand-over frames in ``boundaries``; with ``keep_failures`` the failed ones go to a file of
+    their own beside it (`failures_path`), so the demo file holds successes only."""
     path = os.fspath(bddl)
     scene = load_bddl(path)
     found = make_plan(scene)
     if isinstance(found, NoPlan):
         raise ValueError(f"{path}: no plan: {found.message}")
     records: list[DemoRecord] = []
+    failed: list[DemoRecord] = []
     failures: list[str] = []
     recoveries: list[int] = []
     successes = frames = 0
@@ -294,7 +298,8 @@ def generate(
             failures.append(f"rollout {roll.index} ({roll.init}): {roll.reason}")
             if not keep_failures or not roll.episode.states:
                 continue
-        demo_id = f"demo_{len(records)}"
+        kept = records if roll.success else failed
+        demo_id = f"demo_{len(kept)}"
         truth = roll.segmentation(demo_id)
         T = len(roll.episode.states)
         attrs: dict[str, Any] = {
@@ -318,7 +323,7 @@ def generate(
             attrs["segmentation"] = truth.model_dump_json()
         rewards = np.zeros(T)
         rewards[-1] = float(roll.success)
-        records.append(  # with LIBERO's low-dim observations, which its loaders read
+        kept.append(  # with LIBERO's low-dim observations, which its loaders read
             with_proprio(
                 DemoRecord(
                     states=np.asarray(roll.episode.states),
@@ -331,7 +336,7 @@ def generate(
                 )
             )
         )
-    written = None
+    written = failures_file = None
     if out is not None:
         problem_info = {
             "problem_name": scene.problem,
@@ -345,20 +350,19 @@ def generate(
             "bddl_file": path,
             "env_kwargs": {},
         }
-        written = write_demo_file(
-            out,
-            records,
-            attrs={
-                "problem_info": problem_info,
-                "env_args": env_args,
-                "bddl_file_name": path,
-                "bddl_file_content": Path(path).read_text(encoding="utf-8"),
-                "plan": json.dumps([str(s) for s in found.steps]),
-                "generator": "aas_plan.options",
-            },
-        )
+        file_attrs = {
+            "problem_info": problem_info,
+            "env_args": env_args,
+            "bddl_file_name": path,
+            "bddl_file_content": Path(path).read_text(encoding="utf-8"),
+            "plan": json.dumps([str(s) for s in found.steps]),
+            "generator": "aas_plan.options",
+        }
+        written = write_demo_file(out, records, attrs=file_attrs)
+        if failed:
+            failures_file = write_demo_file(failures_path(out), failed, attrs=file_attrs)
     report = GenerationReport(
-        written, scene.task_name, n, successes, tuple(failures), tuple(recoveries), frames
+        written, scene.task_name, n, successes, tuple(failures), tuple(recoveries), frames, failures_file
     )
     if out is not None:  # the run's statistics and settings beside the data, whatever was kept
         write_provenance(
@@ -367,6 +371,7 @@ def generate(
             task=scene.task_name,
             bddl=path,
             written=None if written is None else os.fspath(written),
+            failed_rollouts=None if failures_file is None else os.fspath(failures_file),
             attempts=n,
             successes=successes,
             failures=list(failures),
@@ -381,6 +386,11 @@ def generate(
             },
         )
     return report
+
+
+def failures_path(out: str | os.PathLike[str]) -> Path:
+    """Where `generate` keeps failed rollouts: ``OUT.hdf5`` → ``OUT.failures.hdf5``."""
+    return Path(out).with_suffix(FAILURES_SUFFIX)
 
 
 def stats_path(out: str | os.PathLike[str]) -> Path:

@@ -198,6 +198,10 @@ class DemoRecord:
     extra: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
+#: Failed rollouts kept beside a demo file (``OUT.failures.hdf5``): not demos to slice.
+FAILURES_SUFFIX = ".failures.hdf5"
+
+
 def write_demo_file(
     path: str | os.PathLike[str],
     demos: Iterable[DemoRecord],

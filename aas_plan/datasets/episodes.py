@@ -1,0 +1,165 @@
+"""Training episodes cut from sliced demonstrations, for the formats trainers read (LeRobot):
+one episode per atomic segment with its instruction as the task (the paper's training set), or
+one per whole demo with the subtask each frame belongs to. Frames are read from the source
+demo files with LIBERO's names; low-dim observations missing there are computed from the states."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aas_plan.datasets.slicing import AtomicSegment, SliceResult
+from aas_plan.sim.assets import compile_model
+from aas_plan.sim.demos import DemoFile
+from aas_plan.sim.proprio import proprio
+
+#: The per-frame arrays `frames` gives, by LIBERO's names (obs/ datasets without the prefix).
+LOW_DIM = ("ee_states", "gripper_states", "joint_states")
+#: LIBERO's camera datasets, by the names in a demo group's ``obs/``.
+CAMERAS = ("agentview_rgb", "eye_in_hand_rgb")
+
+
+@dataclass(frozen=True)
+class Episode:
+    """Frames ``start … end`` (inclusive) of one demo, the task they teach, and the subtasks
+    they pass through: ``(first frame counted from start, instruction)``, in order."""
+
+    key: str  # stable: the same episode of the same file always gets it (re-runs skip it)
+    source: str
+    demo: str
+    start: int
+    end: int
+    task: str
+    subtasks: tuple[tuple[int, str], ...]
+    record: dict[str, Any] = field(default_factory=dict, compare=False)  # kept in the dataset's ledger
+
+    @property
+    def length(self) -> int:
+        return self.end - self.start + 1
+
+    def subtask_per_frame(self) -> list[str]:
+        """The instruction of the subtask each frame belongs to."""
+        firsts = [first for first, _ in self.subtasks]
+        ends = [*firsts[1:], self.length]
+        return [
+            text for (first, text), end in zip(self.subtasks, ends, strict=True) for _ in range(end - first)
+        ]
+
+
+def segment_episodes(segments: Iterable[AtomicSegment]) -> list[Episode]:
+    """One episode per atomic segment: its frames, its instruction as task and only subtask."""
+    return [
+        Episode(
+            key=seg.key,
+            source=seg.source,
+            demo=seg.demo,
+            start=seg.start,
+            end=seg.end,
+            task=seg.instruction,
+            subtasks=((0, seg.instruction),),
+            record={"key": seg.key, **seg.model_dump(mode="json")},
+        )
+        for seg in segments
+    ]
+
+
+def demo_episodes(
+    results: Iterable[SliceResult], segments: Iterable[AtomicSegment] | None = None
+) -> list[Episode]:
+    """One episode per whole demo whose every step was kept (of ``segments``, by default each
+    result's own): the demo's language instruction as task, each step's instruction as the
+    subtask of its frames."""
+    results = list(results)
+    kept = list(segments) if segments is not None else [s for r in results for s in r.segments]
+    by_demo: dict[tuple[str, str], list[AtomicSegment]] = {}
+    for seg in kept:
+        by_demo.setdefault((seg.source, seg.demo), []).append(seg)
+    episodes = []
+    for result in results:
+        whole = {
+            demo: cut
+            for demo, cut in result.segmentations.items()
+            if len(by_demo.get((result.source, demo), ())) == len(cut.segments)
+        }
+        if not whole:
+            continue
+        with DemoFile(result.source) as demos:
+            language = demos.scene().language
+        for demo, cut in sorted(whole.items(), key=lambda item: _demo_number(item[0])):
+            steps = sorted(by_demo[(result.source, demo)], key=lambda s: s.index)
+            episodes.append(
+                Episode(
+                    key=f"{Path(result.source).stem}/{demo}",
+                    source=result.source,
+                    demo=demo,
+                    start=0,
+                    end=cut.T - 1,
+                    task=language or steps[0].task,
+                    subtasks=tuple((s.start, s.instruction) for s in steps),
+                    record={
+                        "key": f"{Path(result.source).stem}/{demo}",
+                        "source": result.source,
+                        "demo": demo,
+                        "task": steps[0].task,
+                        "steps": [s.model_dump(mode="json") for s in steps],
+                    },
+                )
+            )
+    return episodes
+
+
+def _demo_number(demo: str) -> tuple[int, str]:
+    tail = demo.rsplit("_", 1)[-1]
+    return (int(tail), demo) if tail.isdigit() else (-1, demo)
+
+
+def frames(episodes: Iterable[Episode]) -> Iterator[tuple[Episode, dict[str, np.ndarray]]]:
+    """Each episode with its per-frame arrays, by LIBERO's names: ``actions`` (7),
+    ``ee_states`` (6: eef position, axis-angle), ``gripper_states`` (2), ``joint_states`` (7) and
+    whichever of `CAMERAS` the demo has (n, H, W, 3 uint8, as recorded). Each source file is
+    opened once for a run of episodes from it."""
+    episodes = list(episodes)
+    k = 0
+    while k < len(episodes):
+        source = episodes[k].source
+        with DemoFile(source) as demos:
+            models: dict[str, Any] = {}
+            while k < len(episodes) and episodes[k].source == source:
+                ep = episodes[k]
+                yield ep, _read(demos, ep, models)
+                k += 1
+
+
+def _read(demos: DemoFile, ep: Episode, models: dict[str, Any]) -> dict[str, np.ndarray]:
+    demo = demos[ep.demo]
+    span = slice(ep.start, ep.end + 1)
+    names = set(demo.names())
+    out = {"actions": np.asarray(demo.dataset("actions")[span], dtype=np.float64)}
+    if all(f"obs/{name}" in names for name in LOW_DIM):
+        out.update(
+            {name: np.asarray(demo.dataset(f"obs/{name}")[span], dtype=np.float64) for name in LOW_DIM}
+        )
+    else:  # not recorded: computed from the states, as robosuite's observables are
+        if demo.model_xml not in models:
+            models[demo.model_xml] = compile_model(demo.model_xml)
+        low = proprio(models[demo.model_xml], np.asarray(demo.states[span]))
+        out.update({name: low[f"obs/{name}"] for name in LOW_DIM})
+    for camera in CAMERAS:
+        if f"obs/{camera}" in names:
+            out[camera] = np.asarray(demo.dataset(f"obs/{camera}")[span], dtype=np.uint8)
+    return out
+
+
+def cameras_of(episodes: Iterable[Episode]) -> dict[str, tuple[str, ...]]:
+    """Per source file, which of `CAMERAS` its demos record (read from its first episode's demo)."""
+    seen: dict[str, tuple[str, ...]] = {}
+    for ep in episodes:
+        if ep.source not in seen:
+            with DemoFile(ep.source) as demos:
+                names = set(demos[ep.demo].names())
+            seen[ep.source] = tuple(c for c in CAMERAS if f"obs/{c}" in names)
+    return seen
