@@ -2,13 +2,16 @@
 frames, with 1 and 2 worker processes (and optionally Ray) in the same run.
 
     python benchmarks/scale.py [--source DIR] [--demos 825] [--workers 1 2] [--ray] [--work DIR]
+                               [--formats hdf5,lerobot,lerobot-v2.1,mimicgen] [--video N]
 
 The demos are built by replicating generated ones: ``--source`` holds demo files written by
 ``aas-plan generate`` (default: one rollout of each of four long libero_10 tasks is generated
 into WORK/source first), and their demos are copied round-robin into files of 25 demos until
 there are ``--demos``. Prints JSON: demos, frames, mean demo length, and per run the wall
-seconds of slicing (plan → segment → validate → verify) and of the export, frames per second,
-segments and segmentation success. The target is slicing under 60 s with 2 workers on 2 cores.
+seconds of slicing (plan → segment → validate → verify) and of writing each format (and its
+ratio to slicing), frames per second, segments and segmentation success; with ``--video N``, N
+demos with camera images written as LeRobot v3.0: the video encoding rate and size. Targets:
+slicing under 60 s with 2 workers on 2 cores; writing a format adds at most half of that.
 """
 
 from __future__ import annotations
@@ -34,16 +37,24 @@ LONG_TASKS = (
 PER_FILE = 25
 
 
-def _generate_sources(folder: Path) -> list[Path]:
+def _generate_sources(folder: Path, images: bool = False) -> list[Path]:
+    """One rollout of each long task (with camera images: in a subprocess, through OSMesa)."""
+    import os
+    import subprocess
+
     from aas_plan.libero_paths import bddl_dir
     from aas_plan.options.generate import generate
 
     folder.mkdir(parents=True, exist_ok=True)
     out = []
     for task in LONG_TASKS:
-        path = folder / f"{task}.hdf5"
-        if not path.exists():
-            generate(bddl_dir() / "libero_10" / f"{task}.bddl", 1, path, seed=0)
+        path, bddl = folder / f"{task}.hdf5", bddl_dir() / "libero_10" / f"{task}.bddl"
+        if not path.exists() and images:
+            env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
+            command = [sys.executable, "-m", "aas_plan", "generate", str(bddl), "-n", "1", "-o", str(path)]
+            subprocess.run([*command, "--images", "-q"], env=env, check=True)
+        elif not path.exists():
+            generate(bddl, 1, path, seed=0)
         out.append(path)
     return out
 
@@ -75,6 +86,33 @@ def _replicate(sources: list[Path], folder: Path, demos: int) -> tuple[int, int]
     return written, frames
 
 
+def _video_run(work: Path, demos: int, workers: int) -> dict[str, object]:
+    """Demos with camera images (one generated per long task, replicated) sliced and written as
+    LeRobot v3.0: how fast the two cameras' frames are encoded, and how big they come out."""
+    from aas_plan.datasets.batch import run_batch
+
+    sources = _generate_sources(work / "source_images", images=True)
+    folder = work / "demos_images"
+    shutil.rmtree(folder, ignore_errors=True)
+    written, frames = _replicate(sources, folder, demos)
+    out = work / "out_video"
+    shutil.rmtree(out, ignore_errors=True)
+    report = run_batch(folder, out, workers=workers, formats=("lerobot",))
+    done = report.lerobot["lerobot"]
+    size = sum(p.stat().st_size for p in (out / "lerobot" / "videos").rglob("*.mp4"))
+    return {
+        "demos": written,
+        "frames": frames,
+        "episodes": done.episodes,
+        "slice_seconds": round(report.slice_seconds, 2),
+        "lerobot_seconds": round(report.format_seconds["lerobot"], 2),
+        "video_frames": done.video_frames,
+        "video_seconds": round(done.video_seconds, 2),
+        "video_frames_per_second": round(done.encode_rate, 1),
+        "video_bytes_per_frame": round(size / max(done.video_frames, 1), 1),
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -84,6 +122,16 @@ def main() -> None:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--ray", action="store_true", help="also run the Ray backend with the most workers")
     parser.add_argument("--work", type=Path, help="scratch folder (default: a temp folder, removed)")
+    parser.add_argument(
+        "--formats", default="hdf5", help="what the batch writes (comma-separated, as batch --format)"
+    )
+    parser.add_argument(
+        "--video",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also: N demos with camera images written as LeRobot v3.0, for the video encoding rate",
+    )
     args = parser.parse_args()
     warnings.simplefilter("ignore")
     from aas_plan.datasets.batch import run_batch
@@ -99,13 +147,18 @@ def main() -> None:
         for backend, workers in runs:
             out = work / f"out_{backend}_{workers}"
             shutil.rmtree(out, ignore_errors=True)
-            report = run_batch(folder, out, workers=workers, backend=backend)  # type: ignore[arg-type]
+            formats = tuple(args.formats.split(","))
+            report = run_batch(folder, out, workers=workers, backend=backend, formats=formats)  # type: ignore[arg-type]
             results.append(
                 {
                     "backend": backend,
                     "workers": workers,
                     "slice_seconds": round(report.slice_seconds, 2),
                     "export_seconds": round(report.export_seconds, 2),
+                    "format_seconds": {k: round(v, 2) for k, v in report.format_seconds.items()},
+                    "format_over_slice": {
+                        k: round(v / report.slice_seconds, 3) for k, v in report.format_seconds.items()
+                    },
                     "frames_per_second": round(report.frames / report.slice_seconds, 1),
                     "segments": report.segments,
                     "segmentation_success": round(report.segmented / report.demos, 4),
@@ -115,6 +168,7 @@ def main() -> None:
         first = results[0]["slice_seconds"]
         for r in results:
             r["speedup_vs_first"] = round(first / r["slice_seconds"], 2)
+        video = _video_run(work, args.video, max(args.workers)) if args.video else None
         json.dump(
             {
                 "demos": demos,
@@ -122,7 +176,9 @@ def main() -> None:
                 "frames": frames,
                 "mean_frames_per_demo": round(frames / demos, 1),
                 "runs": results,
-                "target": "slice_seconds < 60 with 2 workers on 2 cores",
+                "video": video,
+                "target": "slice_seconds < 60 with 2 workers on 2 cores; each format's export"
+                " at most 0.5 of slicing without video",
             },
             sys.stdout,
             indent=2,

@@ -257,8 +257,12 @@ def test_batch_writes_mimicgen_source_demos_split_at_the_verified_boundaries(
             T = demo["states"].shape[0]
             signal = info["subtask_term_signals/pick_1"][:]
             rise = int(np.flatnonzero(np.diff(signal) == 1)[0]) + 1  # the first 0 -> 1
-            assert rise == starts[(demo.attrs["source_demo"], 1)]  # where the verified place begins
+            # MimicGen's parse_source_dataset ends the subtask at rise + 1 (exclusive): the pick's
+            # frames, and the next subtask begins where the verified place begins
+            assert rise + 1 == starts[(demo.attrs["source_demo"], 1)]
             assert set(np.unique(signal)) == {0, 1} and "place_on_1" not in info["subtask_term_signals"]
+            assert info.attrs["env_interface_type"] == "robosuite"
+            assert info.attrs["env_interface_name"] == "MG_libero_tabletop_manipulation"
             eef, target = info["eef_pose"][:], info["target_pose"][:]
             assert eef.shape == target.shape == (T, 4, 4)
             np.testing.assert_allclose(eef[:, :3, 3], demo["obs/ee_pos"][:], atol=1e-9)  # the grip site

@@ -22,7 +22,7 @@ pa = pytest.importorskip("pyarrow", reason="the lerobot extra (pyarrow, av) is n
 pq = pytest.importorskip("pyarrow.parquet")
 pytest.importorskip("av", reason="the lerobot extra (pyarrow, av) is not installed")
 
-from aas_plan.datasets.video import read_video  # noqa: E402
+from aas_plan.datasets.video import VideoWriter, read_video  # noqa: E402
 
 pytestmark = [pytest.mark.libero, pytest.mark.slow]
 FPS = 20
@@ -216,8 +216,6 @@ def test_v21_one_file_per_episode(sliced: Any, tmp_path: Path) -> None:
 def test_a_rerun_adds_only_what_is_missing_and_a_stopped_one_leaves_the_dataset_whole(
     sliced: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import aas_plan.datasets.lerobot as lerobot
-
     episodes = segment_episodes(sliced.segments)
     root = tmp_path / "lr"
     first = write_lerobot(episodes[:1], root)
@@ -225,7 +223,7 @@ def test_a_rerun_adds_only_what_is_missing_and_a_stopped_one_leaves_the_dataset_
     before = {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
     # a run that dies while encoding the new episode: nothing it began is visible after it
     calls = {"n": 0}
-    real = lerobot.VideoWriter.add
+    real = VideoWriter.add
 
     def dies(self: Any, frames: np.ndarray) -> None:
         calls["n"] += 1
@@ -233,7 +231,7 @@ def test_a_rerun_adds_only_what_is_missing_and_a_stopped_one_leaves_the_dataset_
             raise KeyboardInterrupt
         real(self, frames)
 
-    monkeypatch.setattr(lerobot.VideoWriter, "add", dies)
+    monkeypatch.setattr(VideoWriter, "add", dies)
     with pytest.raises(KeyboardInterrupt):
         write_lerobot(episodes, root)
     monkeypatch.undo()
@@ -246,7 +244,7 @@ def test_a_rerun_adds_only_what_is_missing_and_a_stopped_one_leaves_the_dataset_
     assert write_lerobot(episodes, root).written == 0
     ledger = [json.loads(line) for line in (root / "meta/aas_episodes.jsonl").read_text().splitlines()]
     assert [r["key"] for r in ledger] == [ep.key for ep in episodes]
-    assert [r["episode_index"] for r in ledger] == [0, 1] and ledger[1]["op"] == "place_on"
+    assert [r["episode_index"] for r in ledger] == [0, 1] and ledger[1]["from"]["op"] == "place_on"
 
 
 def test_another_version_or_missing_cameras_are_refused(
@@ -290,6 +288,9 @@ def test_batch_writes_lerobot_both_versions_and_refuses_unknown_formats(
         provenance["settings"]["formats"] == ["lerobot", "lerobot-v2.1"]
         and provenance["settings"]["whole_demos"]
     )
+    assert provenance["versions"]["pyarrow"] == pa.__version__
+    inside = json.loads((out / "lerobot" / "meta" / "provenance.json").read_text())  # travels with it
+    assert inside["sources"] == provenance["sources"] and inside["sources"][0]["file"].endswith("bowl.hdf5")
     with pytest.raises(SystemExit) as exited:
         main(["batch", str(folder), "-o", str(out), "--format", "parquet"])
     assert exited.value.code == 2 and "unknown format parquet" in capsys.readouterr().err

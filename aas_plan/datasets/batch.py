@@ -60,6 +60,8 @@ class BatchReport:
     durations: dict[str, Any] = field(default_factory=dict)
     slice_seconds: float = 0.0  # wall time of plan → segment → validate → verify over all files
     export_seconds: float = 0.0
+    #: Wall time of writing each format.
+    format_seconds: dict[str, float] = field(default_factory=dict)
 
     @property
     def frames(self) -> int:
@@ -256,24 +258,26 @@ def run_batch(
     start = time.perf_counter()
     if "hdf5" in formats:
         report.export = export(segments, out, min_confidence=min_confidence, frames=frames)
+        report.format_seconds["hdf5"] = time.perf_counter() - start
     Path(out).mkdir(parents=True, exist_ok=True)
     durations.save(Path(out) / DURATIONS_FILE)
     confident = [s for s in segments if s.confidence >= min_confidence]
     for name in ("lerobot", "lerobot-v2.1"):
         if name in formats:
-            episodes = (
-                demo_episodes(report.results, confident) if whole_demos else segment_episodes(confident)
-            )
+            began = time.perf_counter()
+            whole = demo_episodes(report.results, confident) if whole_demos else None
+            episodes = whole if whole is not None else segment_episodes(confident)
             version: Version = "v3.0" if name == "lerobot" else "v2.1"
             report.lerobot[name] = write_lerobot(episodes, Path(out) / FORMATS[name], version=version)
+            report.format_seconds[name] = time.perf_counter() - began
     if "mimicgen" in formats:
+        began = time.perf_counter()
         for result in report.results:
             written = _mimicgen_file(result, confident, Path(out) / FORMATS["mimicgen"])
             if written is not None:
                 report.mimicgen.append(written)
-    write_provenance(
-        Path(out) / PROVENANCE_FILE,
-        "aas-plan batch",
+        report.format_seconds["mimicgen"] = time.perf_counter() - began
+    record = dict(
         folder=os.fspath(folder),
         sources=[
             {
@@ -297,6 +301,9 @@ def run_batch(
             "workers": workers,
         },
     )
+    write_provenance(Path(out) / PROVENANCE_FILE, "aas-plan batch", **record)
+    for name in report.lerobot:  # each LeRobot dataset says where it came from, wherever it goes
+        write_provenance(Path(out) / FORMATS[name] / "meta" / PROVENANCE_FILE, "aas-plan batch", **record)
     report.export_seconds = time.perf_counter() - start
     return report
 

@@ -61,7 +61,7 @@ def segment_episodes(segments: Iterable[AtomicSegment]) -> list[Episode]:
             end=seg.end,
             task=seg.instruction,
             subtasks=((0, seg.instruction),),
-            record={"key": seg.key, **seg.model_dump(mode="json")},
+            record=seg.model_dump(mode="json"),
         )
         for seg in segments
     ]
@@ -100,13 +100,7 @@ def demo_episodes(
                     end=cut.T - 1,
                     task=language or steps[0].task,
                     subtasks=tuple((s.start, s.instruction) for s in steps),
-                    record={
-                        "key": f"{Path(result.source).stem}/{demo}",
-                        "source": result.source,
-                        "demo": demo,
-                        "task": steps[0].task,
-                        "steps": [s.model_dump(mode="json") for s in steps],
-                    },
+                    record={"task": steps[0].task, "steps": [s.model_dump(mode="json") for s in steps]},
                 )
             )
     return episodes

@@ -4,8 +4,10 @@ replayed states, which LIBERO's BDDL files cannot give MimicGen on their own.
 
 Per demo, ``data/demo_i/datagen_info/``:
 
-- ``subtask_term_signals/<op>_<n>`` (T,): 0, then 1 from the frame the next step begins (MimicGen
-  reads the first 0 → 1 as the subtask's end); one per step but the last, which ends the demo;
+- ``subtask_term_signals/<op>_<n>`` (T,): 0, then 1 from the step's last frame on — MimicGen's
+  ``parse_source_dataset`` ends a subtask just after the first 1, so its subtask is exactly the
+  step's frames and the next begins where the next step does; one per step but the last, which
+  ends the demo;
   names number each operator's steps (``pick_1``, ``place_in_1``, ``pick_2`` …), and the data
   group's ``subtasks`` attribute maps each name to its step;
 - ``object_poses/<object>`` (T, 4, 4): each movable object's root body pose;
@@ -84,9 +86,9 @@ def datagen_info(demo: Demo, segmentation: Segmentation, scene: Scene, plan: Pla
     target = _poses(eef[:, :3, 3] + actions[:, :3] * MAX_DPOS, turn @ eef[:, :3, :3])
     out = {"eef_pose": eef, "target_pose": target, "gripper_action": actions[:, 6:7]}
     out.update({f"object_poses/{name}": poses for name, poses in objects.items()})
-    for name, following in zip(subtask_names(plan), segmentation.segments[1:], strict=False):
+    for name, step in zip(subtask_names(plan), segmentation.segments[:-1], strict=False):
         signal = np.zeros(T, dtype=np.int64)
-        signal[following.start :] = 1
+        signal[step.end :] = 1
         out[f"subtask_term_signals/{name}"] = signal
     return out
 
@@ -97,10 +99,14 @@ def write_mimicgen(
     segmentations: Mapping[str, Segmentation],
     scene: Scene,
     plan: Plan,
+    env_interface: str | None = None,
 ) -> Path:
     """The demos of ``source`` that have a segmentation (by demo id), copied whole into ``out``
     (atomically) with their ``datagen_info``; the data group keeps the source's attributes
-    (``env_args``, ``bddl_file_name`` …) and gains ``subtasks`` (JSON: name → step)."""
+    (``env_args``, ``bddl_file_name`` …) and gains ``subtasks`` (JSON: name → step). Each
+    ``datagen_info`` names the MimicGen environment interface to generate with
+    (``env_interface_name``: ``env_interface``, by default ``MG_<problem>``, a class the user
+    registers for the LIBERO scene; ``env_interface_type``: ``robosuite``), as MimicGen reads it."""
     names: Sequence[str] = subtask_names(plan)
     with (
         DemoFile(source) as demos,
@@ -112,12 +118,16 @@ def write_mimicgen(
         for key, value in raw["data"].attrs.items():
             data.attrs[key] = value
         total = 0
-        for k, (demo_id, segmentation) in enumerate(sorted(segmentations.items())):
+        ordered = sorted(segmentations.items(), key=lambda item: (len(item[0]), item[0]))  # demo_2 < demo_10
+        for k, (demo_id, segmentation) in enumerate(ordered):
             group = f"demo_{k}"
             raw.copy(raw["data"][demo_id], data, name=group)
             data[group].attrs["source_demo"] = demo_id
             for path, values in datagen_info(demos[demo_id], segmentation, scene, plan).items():
                 data.create_dataset(f"{group}/datagen_info/{path}", data=values)
+            info = data[f"{group}/datagen_info"]
+            info.attrs["env_interface_name"] = env_interface or f"MG_{scene.problem}"
+            info.attrs["env_interface_type"] = "robosuite"
             total += demos[demo_id].T
         data.attrs["num_demos"] = len(segmentations)
         data.attrs["total"] = total
