@@ -52,7 +52,7 @@ def _generate_sources(folder: Path, images: bool = False) -> list[Path]:
         if not path.exists() and images:
             env = {**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"}
             command = [sys.executable, "-m", "aas_plan", "generate", str(bddl), "-n", "1", "-o", str(path)]
-            subprocess.run([*command, "--images", "-q"], env=env, check=True)
+            subprocess.run([*command, "--images", "-q"], env=env, check=True, stdout=subprocess.DEVNULL)
         elif not path.exists():
             generate(bddl, 1, path, seed=0)
         out.append(path)
