@@ -302,8 +302,8 @@ def run_batch(
         },
     )
     write_provenance(Path(out) / PROVENANCE_FILE, "aas-plan batch", **record)
-    for written in report.lerobot.values():  # each LeRobot dataset says where it came from, wherever it goes
-        write_provenance(written.root / "meta" / PROVENANCE_FILE, "aas-plan batch", **record)
+    for summary in report.lerobot.values():  # each LeRobot dataset says where it came from, wherever it goes
+        write_provenance(summary.root / "meta" / PROVENANCE_FILE, "aas-plan batch", **record)
     report.export_seconds = time.perf_counter() - start
     return report
 
