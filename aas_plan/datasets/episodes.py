@@ -114,37 +114,37 @@ def _demo_number(demo: str) -> tuple[int, str]:
 def frames(episodes: Iterable[Episode]) -> Iterator[tuple[Episode, dict[str, np.ndarray]]]:
     """Each episode with its per-frame arrays, by LIBERO's names: ``actions`` (7),
     ``ee_states`` (6: eef position, axis-angle), ``gripper_states`` (2), ``joint_states`` (7) and
-    whichever of `CAMERAS` the demo has (n, H, W, 3 uint8, as recorded). Each source file is
-    opened once for a run of episodes from it."""
+    whichever of `CAMERAS` the demo has (n, H, W, 3 uint8, as recorded). A run of episodes from
+    one demo (its atomic segments) reads the demo once."""
     episodes = list(episodes)
     k = 0
+    models: dict[str, Any] = {}
     while k < len(episodes):
         source = episodes[k].source
         with DemoFile(source) as demos:
-            models: dict[str, Any] = {}
             while k < len(episodes) and episodes[k].source == source:
-                ep = episodes[k]
-                yield ep, _read(demos, ep, models)
-                k += 1
+                demo = episodes[k].demo
+                whole = _read(demos, demo, models)
+                while k < len(episodes) and (episodes[k].source, episodes[k].demo) == (source, demo):
+                    ep = episodes[k]
+                    yield ep, {name: values[ep.start : ep.end + 1] for name, values in whole.items()}
+                    k += 1
 
 
-def _read(demos: DemoFile, ep: Episode, models: dict[str, Any]) -> dict[str, np.ndarray]:
-    demo = demos[ep.demo]
-    span = slice(ep.start, ep.end + 1)
-    names = set(demo.names())
-    out = {"actions": np.asarray(demo.dataset("actions")[span], dtype=np.float64)}
-    if all(f"obs/{name}" in names for name in LOW_DIM):
-        out.update(
-            {name: np.asarray(demo.dataset(f"obs/{name}")[span], dtype=np.float64) for name in LOW_DIM}
-        )
+def _read(demos: DemoFile, demo_id: str, models: dict[str, Any]) -> dict[str, np.ndarray]:
+    """A demo's arrays, every frame."""
+    demo = demos[demo_id]
+    out = {"actions": np.asarray(demo.dataset("actions"), dtype=np.float64)}
+    if all(demo.has(f"obs/{name}") for name in LOW_DIM):
+        out.update({name: np.asarray(demo.dataset(f"obs/{name}"), dtype=np.float64) for name in LOW_DIM})
     else:  # not recorded: computed from the states, as robosuite's observables are
         if demo.model_xml not in models:
             models[demo.model_xml] = compile_model(demo.model_xml)
-        low = proprio(models[demo.model_xml], np.asarray(demo.states[span]))
+        low = proprio(models[demo.model_xml], np.asarray(demo.states))
         out.update({name: low[f"obs/{name}"] for name in LOW_DIM})
     for camera in CAMERAS:
-        if f"obs/{camera}" in names:
-            out[camera] = np.asarray(demo.dataset(f"obs/{camera}")[span], dtype=np.uint8)
+        if demo.has(f"obs/{camera}"):
+            out[camera] = np.asarray(demo.dataset(f"obs/{camera}"), dtype=np.uint8)
     return out
 
 
@@ -154,6 +154,5 @@ def cameras_of(episodes: Iterable[Episode]) -> dict[str, tuple[str, ...]]:
     for ep in episodes:
         if ep.source not in seen:
             with DemoFile(ep.source) as demos:
-                names = set(demos[ep.demo].names())
-            seen[ep.source] = tuple(c for c in CAMERAS if f"obs/{c}" in names)
+                seen[ep.source] = tuple(c for c in CAMERAS if demos[ep.demo].has(f"obs/{c}"))
     return seen

@@ -102,6 +102,10 @@ class Demo:
             raise DemoFileError(f"{self.file}: {self.demo_id} has no dataset {name!r}")
         return self._group[name]
 
+    def has(self, name: str) -> bool:
+        """Whether the demo has a dataset at this path (cheaper than `names`)."""
+        return name in self._group and isinstance(self._group[name], h5py.Dataset)
+
     def names(self) -> list[str]:
         """Every per-frame dataset of the demo by path (``states``, ``actions``, ``obs/…``)."""
         found: list[str] = []

@@ -130,15 +130,23 @@ def episode_table(
 
 
 def episode_stats(table: Any, images: dict[str, np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
-    """An episode's statistics: every numeric column's, and each camera's."""
+    """An episode's statistics: every numeric column's (in one pass over all their dimensions),
+    and each camera's."""
     pa, _ = arrow()
-    out = {}
+    parts: dict[str, np.ndarray] = {}
     for name in table.column_names:
         column = table.column(name).combine_chunks()
         if pa.types.is_fixed_size_list(column.type):
-            out[name] = numeric_stats(np.asarray(column.flatten()).reshape(len(column), -1))
+            parts[name] = np.asarray(column.flatten()).reshape(len(column), -1)
         elif pa.types.is_integer(column.type) or pa.types.is_floating(column.type):
-            out[name] = numeric_stats(column.to_numpy())
+            parts[name] = column.to_numpy().reshape(len(column), 1)
+    together = numeric_stats(np.hstack(list(parts.values())))
+    out: dict[str, dict[str, np.ndarray]] = {}
+    at = 0
+    for name, values in parts.items():
+        width = values.shape[1]
+        out[name] = {k: v if k == "count" else v[at : at + width] for k, v in together.items()}
+        at += width
     out.update({key: image_stats(frames) for key, frames in images.items()})
     return out
 
