@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 
 def default_mode(folder: bool = False) -> int:
@@ -48,6 +50,21 @@ def atomic_target(path: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         pending.discard()
         raise
+
+
+def read_jsonl(path: str | os.PathLike[str], error: type[Exception], what: str = "JSON line") -> list[Any]:
+    """The JSON value on each non-blank line of ``path`` ([] when it does not exist); a bad line
+    raises ``error`` naming the file, line and column."""
+    rows: list[Any] = []
+    if not Path(path).exists():
+        return rows
+    for number, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
+        if line.strip():
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError as err:
+                raise error(f"{path}:{number}:{err.colno}: not a {what} ({err.msg})") from None
+    return rows
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import os
 import time
-from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from aas_plan.datasets.episodes import demo_episodes, segment_episodes
+from aas_plan.datasets.episodes import Episode, demo_episodes, segment_episodes
 from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.lerobot import LeRobotSummary, Version, write_lerobot
 from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
@@ -262,11 +261,14 @@ def run_batch(
     Path(out).mkdir(parents=True, exist_ok=True)
     durations.save(Path(out) / DURATIONS_FILE)
     confident = [s for s in segments if s.confidence >= min_confidence]
+    episodes: list[Episode] | None = None  # the same for both LeRobot versions
     for name in ("lerobot", "lerobot-v2.1"):
         if name in formats:
             began = time.perf_counter()
-            whole = demo_episodes(report.results, confident) if whole_demos else None
-            episodes = whole if whole is not None else segment_episodes(confident)
+            if episodes is None:
+                episodes = (
+                    demo_episodes(report.results, confident) if whole_demos else segment_episodes(confident)
+                )
             version: Version = "v3.0" if name == "lerobot" else "v2.1"
             report.lerobot[name] = write_lerobot(episodes, Path(out) / FORMATS[name], version=version)
             report.format_seconds[name] = time.perf_counter() - began
@@ -313,13 +315,9 @@ def _mimicgen_file(result: SliceResult, segments: Sequence[AtomicSegment], folde
     among ``segments``)."""
     from aas_plan.datasets.mimicgen import write_mimicgen
 
-    kept = Counter(seg.demo for seg in segments if seg.source == result.source)
-    whole = {d: s for d, s in result.segmentations.items() if kept[d] == len(s.segments)}
-    if not whole:
+    whole = {demo: cut for demo, (cut, _) in result.whole(segments).items()}
+    if not whole or result.plan is None:
         return None
     with DemoFile(result.source) as demos:
         scene = demo_scene(demos)
-    found = plan(scene)
-    if isinstance(found, NoPlan):
-        return None
-    return write_mimicgen(result.source, folder / Path(result.source).name, whole, scene, found)
+    return write_mimicgen(result.source, folder / Path(result.source).name, whole, scene, result.plan)

@@ -71,26 +71,17 @@ def demo_episodes(
     results: Iterable[SliceResult], segments: Iterable[AtomicSegment] | None = None
 ) -> list[Episode]:
     """One episode per whole demo whose every step was kept (of ``segments``, by default each
-    result's own): the demo's language instruction as task, each step's instruction as the
-    subtask of its frames."""
-    results = list(results)
-    kept = list(segments) if segments is not None else [s for r in results for s in r.segments]
-    by_demo: dict[tuple[str, str], list[AtomicSegment]] = {}
-    for seg in kept:
-        by_demo.setdefault((seg.source, seg.demo), []).append(seg)
+    result's own; `SliceResult.whole`): the demo's language instruction as task, each step's
+    instruction as the subtask of its frames."""
+    kept = None if segments is None else list(segments)
     episodes = []
     for result in results:
-        whole = {
-            demo: cut
-            for demo, cut in result.segmentations.items()
-            if len(by_demo.get((result.source, demo), ())) == len(cut.segments)
-        }
+        whole = result.whole(kept)
         if not whole:
             continue
         with DemoFile(result.source) as demos:
             language = demos.scene().language
-        for demo, cut in sorted(whole.items(), key=lambda item: _demo_number(item[0])):
-            steps = sorted(by_demo[(result.source, demo)], key=lambda s: s.index)
+        for demo, (cut, steps) in whole.items():
             episodes.append(
                 Episode(
                     key=f"{Path(result.source).stem}/{demo}",
@@ -104,11 +95,6 @@ def demo_episodes(
                 )
             )
     return episodes
-
-
-def _demo_number(demo: str) -> tuple[int, str]:
-    tail = demo.rsplit("_", 1)[-1]
-    return (int(tail), demo) if tail.isdigit() else (-1, demo)
 
 
 def frames(episodes: Iterable[Episode]) -> Iterator[tuple[Episode, dict[str, np.ndarray]]]:

@@ -18,7 +18,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from aas_plan._files import atomic_target, default_mode, write_text_atomic
+from aas_plan._files import atomic_target, default_mode, read_jsonl, write_text_atomic
 from aas_plan.datasets.slicing import AtomicSegment
 from aas_plan.sim.demos import DemoFile, DemoFileError, DemoRecord, write_demo_group
 from aas_plan.sim.proprio import with_proprio
@@ -40,19 +40,7 @@ class ExportSummary:
 
 def read_manifest(path: str | os.PathLike[str]) -> list[dict[str, object]]:
     """The manifest's entries (one JSON object a line); a bad line names the file and line."""
-    entries: list[dict[str, object]] = []
-    if not Path(path).exists():
-        return entries
-    for number, line in enumerate(Path(path).read_text(encoding="utf-8").splitlines(), 1):
-        if not line.strip():
-            continue
-        try:
-            entries.append(json.loads(line))
-        except json.JSONDecodeError as err:
-            raise DemoFileError(
-                f"{path}:{number}:{err.colno}: not a JSON manifest line ({err.msg})"
-            ) from None
-    return entries
+    return read_jsonl(path, DemoFileError, "JSON manifest line")
 
 
 def _slug(text: str) -> str:

@@ -35,7 +35,7 @@ from aas_plan.bddl.model import Scene
 from aas_plan.planning.result import Plan
 from aas_plan.segments.model import Segmentation, SegmentationError
 from aas_plan.sim.assets import compile_model
-from aas_plan.sim.demos import Demo, DemoFile
+from aas_plan.sim.demos import Demo, DemoFile, demo_order
 from aas_plan.sim.proprio import EEF_SITE, kinematics
 
 MAX_DPOS, MAX_DROT = 0.05, 0.5  # robosuite's OSC_POSE output limits: an action of 1 is this much
@@ -118,7 +118,7 @@ def write_mimicgen(
         for key, value in raw["data"].attrs.items():
             data.attrs[key] = value
         total = 0
-        ordered = sorted(segmentations.items(), key=lambda item: (len(item[0]), item[0]))  # demo_2 < demo_10
+        ordered = sorted(segmentations.items(), key=lambda item: demo_order(item[0]))
         for k, (demo_id, segmentation) in enumerate(ordered):
             group = f"demo_{k}"
             raw.copy(raw["data"][demo_id], data, name=group)

@@ -4,16 +4,17 @@ replayed states, validate (Stage III), verify pre/postconditions, and keep what 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict
 
 from aas_plan.bddl import Scene
-from aas_plan.planning import NoPlan, plan
+from aas_plan.planning import NoPlan, Plan, plan
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
-from aas_plan.sim.demos import DemoFile, DemoFileError
+from aas_plan.sim.demos import DemoFile, DemoFileError, demo_order
 from aas_plan.sim.replay import Replay
 from aas_plan.sim.segmenter import StateSegmenter
 from aas_plan.sim.verify import verify
@@ -56,6 +57,22 @@ class SliceResult:
     left_out: dict[str, tuple[str, ...]] = field(default_factory=dict)
     demos: int = 0
     frames: int = 0  # over all demos read
+    plan: Plan | None = None  # the plan every demo was segmented by
+
+    def whole(
+        self, segments: Iterable[AtomicSegment] | None = None
+    ) -> dict[str, tuple[Segmentation, list[AtomicSegment]]]:
+        """The accepted demos every step of which is among ``segments`` (by default this file's
+        kept ones), in demo order: each with its segmentation and its steps' segments in plan order."""
+        steps: dict[str, list[AtomicSegment]] = {}
+        for seg in self.segments if segments is None else segments:
+            if seg.source == self.source:
+                steps.setdefault(seg.demo, []).append(seg)
+        return {
+            demo: (cut, sorted(steps[demo], key=lambda s: s.index))
+            for demo, cut in sorted(self.segmentations.items(), key=lambda item: demo_order(item[0]))
+            if len(steps.get(demo, ())) == len(cut.segments)
+        }
 
     @property
     def segmented(self) -> int:
@@ -85,6 +102,7 @@ def slice_file(
         found = plan(scene)
         if isinstance(found, NoPlan):
             raise DemoFileError(f"{path}: {scene.task_name} has no plan: {found.message}")
+        result.plan = found
         for demo in demos:
             result.demos += 1
             result.frames += demo.T

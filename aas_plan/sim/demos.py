@@ -32,6 +32,12 @@ _DEMO = re.compile(r"^demo_(\d+)$")
 _JSON_ATTRS = ("problem_info", "env_args", "env_info", "segmentation", "boundaries", "options", "plan")
 
 
+def demo_order(demo_id: str) -> tuple[int, str]:
+    """A sort key putting ``demo_2`` before ``demo_10`` (names not ``demo_<n>`` first, by name)."""
+    found = _DEMO.match(demo_id)
+    return (int(found.group(1)), demo_id) if found else (-1, demo_id)
+
+
 class DemoFileError(AASError, ValueError):
     """The file is not a LIBERO demonstration file, or lacks what was asked for."""
 
@@ -152,8 +158,7 @@ class DemoFile:
     @property
     def demo_ids(self) -> list[str]:
         """``demo_0``, ``demo_1`` … in numeric order."""
-        found = [k for k in self._data if _DEMO.match(k)]
-        return sorted(found, key=lambda k: int(_DEMO.match(k).group(1)))  # type: ignore[union-attr]
+        return sorted((k for k in self._data if _DEMO.match(k)), key=demo_order)
 
     def __getitem__(self, demo_id: str) -> Demo:
         if demo_id not in self._data:

@@ -3,11 +3,14 @@ statistics, the ledger of episodes, and ``meta/info.json``."""
 
 from __future__ import annotations
 
+import json
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from aas_plan._files import write_text_atomic
 from aas_plan.datasets.episodes import Episode
 from aas_plan.datasets.lerobot.layout import (
     CHUNKS_SIZE,
@@ -19,11 +22,15 @@ from aas_plan.datasets.lerobot.layout import (
     episode_table,
     features,
 )
-from aas_plan.datasets.video import VideoCodec
+from aas_plan.datasets.stats import pooled, to_lists
+from aas_plan.datasets.video import VideoCodec, VideoWriter, video_info
 
 
 class Writer:
-    """What both versions share: tasks, subtasks, episode stats, the ledger, and info.json."""
+    """What both versions share: tasks, subtasks, episode stats, the ledger, encoding a
+    camera's frames, and the dataset-wide metadata (stats.json, info.json)."""
+
+    version: Version
 
     def __init__(
         self,
@@ -36,7 +43,6 @@ class Writer:
     ) -> None:
         self.root, self.fps, self.codec, self.cams = root, fps, codec, cams
         self.ledger = list(ledger)
-        self.version: Version = "v3.0"
         self.first = len(ledger)
         self.total_frames = sum(int(r["length"]) for r in ledger)
         self.tasks: dict[str, int] = {}
@@ -92,6 +98,27 @@ class Writer:
         )
         self.total_frames += ep.length
         return stats
+
+    def _encode(self, writer: VideoWriter, pictures: np.ndarray) -> None:
+        """Add a camera's frames to its video, counting them and the time spent."""
+        began = time.perf_counter()
+        writer.add(pictures)
+        self.video_seconds += time.perf_counter() - began
+        self.video_frames += len(pictures)
+
+    def _close_video(self, key: str, writer: VideoWriter) -> None:
+        """Finish a camera's video and keep what LeRobot records of its stream."""
+        began = time.perf_counter()
+        path = writer.close()
+        self.video_seconds += time.perf_counter() - began
+        self.video_info[key] = {**video_info(path), **self.codec.info()}
+
+    def _write_meta(self, extra: dict[str, Any]) -> None:
+        """``meta/stats.json`` (pooled over every episode; v2.1 without quantiles) and, last,
+        ``meta/info.json`` with this version's ``extra`` keys."""
+        pooled_stats = to_lists(pooled(self.stats), quantiles=self.version != "v2.1")
+        write_text_atomic(self.root / "meta/stats.json", json.dumps(pooled_stats, indent=1))
+        write_text_atomic(self.root / "meta/info.json", json.dumps(self._info(extra), indent=4))
 
     def _info(self, extra: dict[str, Any]) -> dict[str, Any]:
         feats = features(self.shapes, self.version)

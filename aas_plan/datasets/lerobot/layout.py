@@ -10,7 +10,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from aas_plan._files import PendingFile, write_text_atomic
+from aas_plan._files import atomic_target, write_text_atomic
+from aas_plan._files import read_jsonl as _read_jsonl
 from aas_plan.datasets.episodes import Episode
 from aas_plan.datasets.stats import image_stats, numeric_stats
 from aas_plan.errors import AASError
@@ -165,16 +166,8 @@ class FileIndex:
 
 
 def read_jsonl(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    rows = []
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-        if line.strip():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError as err:
-                raise LeRobotError(f"{path}:{number}:{err.colno}: not a JSON line ({err.msg})") from None
-    return rows
+    """A dataset's JSON-lines file (``meta/*.jsonl``); a bad line is a `LeRobotError` naming it."""
+    return _read_jsonl(path, LeRobotError)
 
 
 def write_jsonl(path: Path, rows: Iterable[dict[str, Any]]) -> None:
@@ -215,24 +208,13 @@ def write_indexed(path: Path, name: str, strings: Sequence[str]) -> None:
         "pandas_version": "2.2.0",
     }
     table = table.replace_schema_metadata({b"pandas": json.dumps(pandas).encode()})
-    pending = PendingFile(path)
-    try:
-        pq.write_table(table, pending.tmp)
-    except BaseException:
-        pending.discard()
-        raise
-    pending.commit()
+    with atomic_target(path) as tmp:
+        pq.write_table(table, tmp)
 
 
 def write_parquet(path: Path, tables: Sequence[Any]) -> None:
     """Tables as one parquet file, one row group each (LeRobot reads episode i as row group i)."""
     _, pq = arrow()
-    pending = PendingFile(path)
-    try:
-        with pq.ParquetWriter(pending.tmp, tables[0].schema) as writer:
-            for table in tables:
-                writer.write_table(table, row_group_size=max(len(table), 1))
-    except BaseException:
-        pending.discard()
-        raise
-    pending.commit()
+    with atomic_target(path) as tmp, pq.ParquetWriter(tmp, tables[0].schema) as writer:
+        for table in tables:
+            writer.write_table(table, row_group_size=max(len(table), 1))

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from aas_plan._files import write_text_atomic
 from aas_plan.datasets.episodes import Episode, frames
 from aas_plan.datasets.lerobot.base import Writer
 from aas_plan.datasets.lerobot.layout import (
@@ -20,16 +17,17 @@ from aas_plan.datasets.lerobot.layout import (
     write_jsonl,
     write_parquet,
 )
-from aas_plan.datasets.stats import pooled, to_lists
-from aas_plan.datasets.video import VideoWriter, video_info
+from aas_plan.datasets.stats import to_lists
+from aas_plan.datasets.video import VideoWriter
 
 
 class V21Writer(Writer):
     """v2.1: one parquet and one mp4 (per camera) per episode; ``meta/*.jsonl``."""
 
+    version = "v2.1"
+
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self.version = "v2.1"
         meta = self.root / "meta"
         self.episodes = [r for r in read_jsonl(meta / "episodes.jsonl") if r["episode_index"] < self.first]
         self.stats = [
@@ -54,21 +52,17 @@ class V21Writer(Writer):
             index = len(self.ledger)
             chunk = index // CHUNKS_SIZE
             for key, pictures in images.items():
-                began = time.perf_counter()
                 writer = VideoWriter(
                     self.root / V21_VIDEO.format(episode_chunk=chunk, video_key=key, episode_index=index),
                     self.fps,
                     self.codec,
                 )
                 try:
-                    writer.add(pictures)
-                    path = writer.close()
+                    self._encode(writer, pictures)
+                    self._close_video(key, writer)
                 except BaseException:
                     writer.abort()
                     raise
-                self.video_seconds += time.perf_counter() - began
-                self.video_frames += len(pictures)
-                self.video_info[key] = {**video_info(path), **self.codec.info()}
             write_parquet(self.root / V21_DATA.format(episode_chunk=chunk, episode_index=index), [table])
             self._done(ep, table, images)
             self.episodes.append({"episode_index": index, "tasks": [ep.task], "length": ep.length})
@@ -86,9 +80,6 @@ class V21Writer(Writer):
         write_jsonl(
             meta / "subtasks.jsonl", ({"subtask_index": i, "subtask": t} for t, i in self.subtasks.items())
         )
-        write_text_atomic(
-            meta / "stats.json", json.dumps(to_lists(pooled(self.stats), quantiles=False), indent=1)
-        )
         chunks = (len(self.ledger) + CHUNKS_SIZE - 1) // CHUNKS_SIZE
         extra = {
             "total_chunks": chunks,
@@ -96,4 +87,4 @@ class V21Writer(Writer):
             "data_path": V21_DATA,
             "video_path": V21_VIDEO if self.cams else None,
         }
-        write_text_atomic(meta / "info.json", json.dumps(self._info(extra), indent=4))
+        self._write_meta(extra)

@@ -3,14 +3,12 @@
 
 from __future__ import annotations
 
-import json
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from aas_plan._files import PendingFile, write_text_atomic
+from aas_plan._files import atomic_target
 from aas_plan.datasets.episodes import Episode, frames
 from aas_plan.datasets.lerobot.base import Writer
 from aas_plan.datasets.lerobot.layout import (
@@ -23,16 +21,16 @@ from aas_plan.datasets.lerobot.layout import (
     write_indexed,
     write_parquet,
 )
-from aas_plan.datasets.stats import pooled, to_lists
-from aas_plan.datasets.video import VideoWriter, video_info
+from aas_plan.datasets.video import VideoWriter
 
 
 class V30Writer(Writer):
     """v3.0: episodes appended into new data and video files after the dataset's own."""
 
+    version = "v3.0"
+
     def __init__(self, *args: Any) -> None:
         super().__init__(*args)
-        self.version = "v3.0"
         self.rows: list[dict[str, Any]] = []
         self.data_files, self.video_files = FileIndex(), {IMAGE_FEATURES[c]: FileIndex() for c in self.cams}
         path = self.root / V30_EPISODES
@@ -115,13 +113,10 @@ class V30Writer(Writer):
                             self.fps,
                             self.codec,
                         )
-                    began = time.perf_counter()
                     row[f"videos/{key}/chunk_index"], row[f"videos/{key}/file_index"] = video_at[key]
                     row[f"videos/{key}/from_timestamp"] = writer.frames / self.fps
-                    writer.add(pictures)
+                    self._encode(writer, pictures)
                     row[f"videos/{key}/to_timestamp"] = writer.frames / self.fps
-                    self.video_seconds += time.perf_counter() - began
-                    self.video_frames += len(pictures)
                 tables.append(table)
                 size += table.nbytes
                 stats = self._done(ep, table, images)
@@ -140,12 +135,6 @@ class V30Writer(Writer):
             for writer in videos.values():
                 writer.abort()
 
-    def _close_video(self, key: str, writer: VideoWriter) -> None:
-        began = time.perf_counter()
-        path = writer.close()
-        self.video_seconds += time.perf_counter() - began
-        self.video_info[key] = {**video_info(path), **self.codec.info()}
-
     def _flush(self, tables: list[Any], at: tuple[int, int]) -> None:
         if tables:
             write_parquet(self.root / V30_DATA.format(chunk_index=at[0], file_index=at[1]), tables)
@@ -154,21 +143,15 @@ class V30Writer(Writer):
         pa, pq = arrow()
         write_indexed(self.root / "meta/tasks.parquet", "task", list(self.tasks))
         write_indexed(self.root / "meta/subtasks.parquet", "subtask", list(self.subtasks))
-        pending = PendingFile(self.root / V30_EPISODES)
-        try:
-            pq.write_table(pa.Table.from_pylist(self.rows), pending.tmp)
-        except BaseException:
-            pending.discard()
-            raise
-        pending.commit()
-        write_text_atomic(self.root / "meta/stats.json", json.dumps(to_lists(pooled(self.stats)), indent=1))
+        with atomic_target(self.root / V30_EPISODES) as tmp:
+            pq.write_table(pa.Table.from_pylist(self.rows), tmp)
         extra = {
             "data_files_size_in_mb": round(self.data_bytes / 2**20, 3),
             "video_files_size_in_mb": round(self.video_bytes / 2**20, 3),
             "data_path": V30_DATA,
             "video_path": V30_VIDEO if self.cams else None,
         }
-        write_text_atomic(self.root / "meta/info.json", json.dumps(self._info(extra), indent=4))
+        self._write_meta(extra)
 
 
 def _later(files: FileIndex, chunk: int, file: int) -> FileIndex:
