@@ -12,14 +12,13 @@ where the hand clears the rim.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
+from aas_plan.options import ways
 from aas_plan.options.control import Orientation, as_matrix, axis_rotation, top_down
 from aas_plan.options.geometry import (
     HAND_ABOVE_SITE,
@@ -31,7 +30,6 @@ from aas_plan.options.geometry import (
     height_map,
     rect_max,
 )
-from aas_plan.options.reach import Probe
 from aas_plan.options.world import World
 from aas_plan.sim.replay import ON_Z_ABOVE
 
@@ -56,6 +54,7 @@ NUDGE = 0.02  # a held object that turned in the fingers is shifted at most this
 TILT_COST = 1.0  # score of a spot where the object would rest tilted (worse than any other)
 LEAN_MIN, LEAN_MAX = 0.05, 0.5  # a held thing this far (rad) off upright is set upright by leaning
 HAND_COST = 0.5  # and under a roof, of one where the hand over it would meet something (the roof)
+SEARCHED = 6  # spots and turns (best first) a way in is searched for where no straight one is clear
 
 
 @dataclass(frozen=True)
@@ -65,8 +64,9 @@ class Placement:
     better), and, for a region covered from above (a shelf, the microwave), the horizontal
     direction the object comes in along (None: straight down), how far above the release and
     from how far back, whether it would rest tilted there (a rim on a wall), whether the spot is
-    one of those out to a roofed region's edges (`spots`), tried after the others, and how the hand
-    leans (a rotation vector in its own frame) to set upright a thing hanging tilted in the fingers."""
+    one of those out to a roofed region's edges (`spots`), tried after the others, how the hand
+    leans (a rotation vector in its own frame) to set upright a thing hanging tilted in the fingers,
+    and, for a way in found by search (`ways.search`), its grip poses from its top to the release."""
 
     spot: np.ndarray
     turn: float
@@ -80,6 +80,7 @@ class Placement:
     tilted: bool = False
     edge: bool = False
     lean: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    path: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
     @property
     def orientation(self) -> Orientation:
@@ -90,12 +91,22 @@ class Placement:
     def way_in(self, travel: float) -> list[np.ndarray]:
         """Grip-site points from above the way in to the release: straight down from ``travel``,
         or down outside the roof (``out`` back along ``side``), in ``lift`` above the release and
-        down to it."""
+        down to it; or, searched, down to its top and along it."""
+        if self.path:
+            return [np.array([*self.path[0][0][:2], travel]), *(pos for pos, _ in self.path)]
         if self.side is None:
             return [np.array([*self.grip[:2], travel]), self.grip]
         high = self.grip + np.array([0.0, 0.0, self.lift])
         outside = high - self.side * self.out
         return [np.array([*outside[:2], travel]), outside, high] + ([self.grip] if self.lift > 0 else [])
+
+    def poses(self, travel: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """`way_in` with the grip site's frame at each point (a searched way leans on the way)."""
+        points = self.way_in(travel)
+        if self.path:
+            return [(points[0], self.path[0][1]), *self.path]
+        frame = as_matrix(self.orientation)
+        return [(p, frame) for p in points]
 
 
 def _rot_z(angle: float) -> np.ndarray:
@@ -465,6 +476,17 @@ def _sides(w: World, spot: np.ndarray) -> list[np.ndarray]:
     return [np.array([*v, 0.0]) for v in (ahead, across, -across)]
 
 
+def _axes(w: World, target: str) -> list[np.ndarray]:
+    """A region's box's horizontal axes, both ways (unit, with z 0)."""
+    rot = w.data.site_xmat[w.site(target)].reshape(3, 3)
+    out = []
+    for k in range(3):
+        flat = np.array([rot[0, k], rot[1, k], 0.0])
+        if np.linalg.norm(flat) > 0.5:
+            out += [flat / np.linalg.norm(flat), -flat / np.linalg.norm(flat)]
+    return out
+
+
 def room(w: World, obj: str, target: str) -> float:
     """How far outside a region a side approach starts: past the box and the object's reach."""
     _, box = spots(w, target, obj)
@@ -472,29 +494,18 @@ def room(w: World, obj: str, target: str) -> float:
     return float(np.ptp(box, axis=0).max() / 2 + np.ptp(pts[:, :2], axis=0).max() / 2 + SIDE_ROOM)
 
 
-@contextmanager
-def _holding(w: World, obj: str) -> Iterator[Probe]:
-    """The probe, synced to the live state, with ``obj`` carried in the hand as it hangs now."""
-    probe = w.probe_now()
-    body = w.body(obj)
-    probe.hold(body, *probe.relative(body, *probe.pose(probe.q)))
-    try:
-        yield probe
-    finally:
-        probe.release()
-
-
 def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
     """On the model: the arm reaches the release pose by `Placement.way_in` from ``travel``, and
-    neither the robot nor the held object (carried as it hangs now) touches anything on the way."""
-    frame = as_matrix(place.orientation)
-    with _holding(w, obj) as probe:
-        first, *rest = place.way_in(travel)
+    neither the robot nor the held object (carried as it hangs now) touches anything on the way
+    (a searched way, whose poses are checked already, with a hair less to spare)."""
+    with ways.holding(w, obj) as probe:
+        (first, frame), *rest = place.poses(travel)
         start = w.solve(first, frame)
         if start is None:
             return False
-        path = [(p, frame) for p in rest]
-        way = probe.free_path(path, start, ignore=w.bodies(obj), clearance=CLEARANCE, step=STEP)
+        clearance = ways.CLEARANCE / 2 if place.path else CLEARANCE
+        fine = bool(place.path)
+        way = probe.free_path(rest, start, ignore=w.bodies(obj), clearance=clearance, step=STEP, fine=fine)
         return way is not None
 
 
@@ -502,7 +513,7 @@ def release_clear(w: World, obj: str, place: Placement) -> bool:
     """Whether the hand and the held object (as it hangs now) are clear of everything at the
     release pose: where they are does not depend on the arm's posture, so a roof over the spot
     shows here at once, whichever way in (False only where the model is sure)."""
-    with _holding(w, obj) as probe:
+    with ways.holding(w, obj) as probe:
         end = w.solve(place.grip, as_matrix(place.orientation))
         if end is None:
             return True  # not found from here: the way in decides
@@ -531,5 +542,26 @@ def choose(w: World, obj: str, target: str, travel: float) -> Placement:
     if clear is not None:
         return clear
     if found[0].side is not None:  # in along the side under a roof is no gamble worth taking
+        searched = _searched(w, obj, target, [p for p in checked if ends.get(_key(p))], travel)
+        if searched is not None:
+            return searched
         raise ValueError(f"no way in under {target} is clear for the hand with {obj} as it is held")
     return found[0]
+
+
+def _searched(w: World, obj: str, target: str, found: list[Placement], travel: float) -> Placement | None:
+    """The first of ``found`` (spots and turns whose release pose is clear) to which a way in is
+    found by search (`ways.search`) along one of the region's own horizontal axes (a drawer's
+    slide, a shelf's depth), the hand trailing the object in (holding it from the open side)
+    tried first; None where none is, within ``SEARCHED`` spots and turns."""
+    firsts = list({_key(p): p for p in reversed(found)}.values())[::-1][:SEARCHED]
+    tries = [(p, side) for p in firsts for side in _axes(w, target)]
+    tries.sort(key=lambda t: float((t[0].grip[:2] - t[0].spot) @ t[1][:2]))  # stable: best first
+    for p, side in tries:
+        way = ways.search(w, obj, p.grip, as_matrix(p.orientation), side)
+        if way is None:
+            continue
+        place = replace(p, side=side, path=tuple(way), out=0.0, lift=0.0)
+        if clear_way(w, obj, place, travel):
+            return place
+    return None

@@ -9,7 +9,7 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from aas_plan.options import placing, side
+from aas_plan.options import placing, side, ways
 from aas_plan.options.articulated import close_unit, open_unit, turn_off, turn_on
 from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to, top_down
 from aas_plan.options.geometry import CLEARANCE, height_map
@@ -31,6 +31,8 @@ NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushi
 SHORT = 0.002  # a thing carried in under a roof this far (m) short of its spot is moved on in
 UPRIGHT = 0.1  # a held thing tilted less than this (rad) hangs upright
 MOSTLY_COVERED = 0.5  # a roof over more than this share of a place's box covers most of it
+# a searched way in is followed by poses this far apart (m), each to within this, in so many frames
+PATH_STEP, PATH_TOL, PATH_STEPS = 0.01, 0.003, 8
 TOP_DOWN_STACK = 0.10  # a hand pointing down takes this much (m) over what it holds (fingers, hand)
 
 
@@ -139,6 +141,10 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     clear = max((t for t in tops if t is not None), default=grip[2])
     place = placing.choose(w, obj, target, max(grip[2], clear - hang + 0.03))
     travel = max(grip[2], place.grip[2] + 0.04, clear - hang + 0.03)
+    if place.path:  # only what lies between here and the top of the way in matters
+        top = place.path[0][0]
+        between = w.highest_between(grip[:2], top[:2], radius, ignore, step=0.02)
+        travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + 0.03)
     yaw = place.orientation
     way = place.way_in(travel)
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
@@ -156,6 +162,17 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     short_by = float(np.linalg.norm(arm.pos - above))
     if short_by > MISSED:  # never set it down somewhere else
         raise ValueError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
+    if place.path:  # a way in found by search: slowly along it, leaning as it does, and back out
+        poses = place.poses(travel)
+        yield from move(arm, poses[1][0], poses[1][1], CLOSE, tol=0.006, max_step=0.03, settle=True)
+        for point, frame in ways.dense(poses[1:], PATH_STEP):  # each pose reached before the next
+            yield from move(arm, point, frame, CLOSE, tol=PATH_TOL, max_step=PATH_STEP, max_steps=PATH_STEPS)
+        yield from hold(arm, arm.pos, poses[-1][1], OPEN, 6)
+        if not ways.rises_clear(w, RETREAT):  # out the way it came
+            for point, frame in reversed(poses[1:-1]):
+                yield from move(arm, point, frame, OPEN, tol=0.015, max_step=0.03)
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.mat, OPEN, tol=0.02)
+        return
     if place.side is not None:  # under a roof: down outside it, in along the side, down to the release
         yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
         for point in way[2:]:

@@ -20,6 +20,9 @@ DAMPING = 0.05
 ITERATIONS = 60
 POS_TOLERANCE = 0.004  # m
 ROT_TOLERANCE = 0.04  # rad
+#: And where millimetres count (a way in with a few to spare): these.
+FINE_POS_TOLERANCE = 0.0005  # m
+FINE_ROT_TOLERANCE = 0.005  # rad
 #: How far a joint is kept inside its range (rad): OSC slows down hard against a limit.
 LIMIT_MARGIN = 0.05
 #: Pull toward the rest posture in the null space, per iteration.
@@ -139,11 +142,15 @@ class Probe:
         rot: np.ndarray | None,
         seed: np.ndarray | None = None,
         rest: np.ndarray | None = None,
+        fine: bool = False,
     ) -> np.ndarray | None:
         """Joint values putting the grip site at ``pos`` with frame ``rot`` (None: position only),
         from ``seed`` (default: the probe's current arm), pulled toward ``rest`` in the null space
-        (as OSC pulls toward its reset posture); None when the pose is out of reach."""
+        (as OSC pulls toward its reset posture), within the tolerances (``fine``: the fine ones);
+        None when the pose is out of reach."""
         m, d = self.model, self.data
+        fine_tol = (FINE_POS_TOLERANCE, FINE_ROT_TOLERANCE)
+        pos_tol, rot_tol = fine_tol if fine else (POS_TOLERANCE, ROT_TOLERANCE)
         q = np.array(seed if seed is not None else self.q, dtype=float)
         rest = q.copy() if rest is None else np.asarray(rest, dtype=float)
         rows = 3 if rot is None else 6
@@ -153,9 +160,7 @@ class Probe:
             err[:3] = pos - here
             if rot is not None:
                 err[3:] = rotation_error(rot, frame)
-            if np.linalg.norm(err[:3]) < POS_TOLERANCE and (
-                rot is None or np.linalg.norm(err[3:]) < ROT_TOLERANCE
-            ):
+            if np.linalg.norm(err[:3]) < pos_tol and (rot is None or np.linalg.norm(err[3:]) < rot_tol):
                 return q
             mujoco.mj_comPos(m, d)
             mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self.site)
@@ -207,17 +212,19 @@ class Probe:
         clearance: float = 0.0,
         step: float = 0.02,
         links: tuple[np.ndarray, float] | None = None,
+        fine: bool = False,
     ) -> np.ndarray | None:
         """Joint values at the last of ``waypoints`` (grip-site position and frame, each reached
         from the one before in straight steps of at most ``step``), or None where a pose on the
         way is out of reach or touches something (``links``: some geoms, the arm's, that keep a
-        wider berth, since OSC's posture strays a little from the probe's)."""
+        wider berth, since OSC's posture strays a little from the probe's; ``fine``: each pose
+        solved to the fine tolerances)."""
         q = seed
         here, _ = self.pose(seed)
         for pos, rot in waypoints:
             n = max(1, int(np.ceil(np.linalg.norm(pos - here) / step)))
             for k in range(1, n + 1):
-                found = self.solve(here + (pos - here) * k / n, rot, q)
+                found = self.solve(here + (pos - here) * k / n, rot, q, fine=fine)
                 if found is None or self.touches(found, opening, ignore, clearance):
                     return None
                 if links is not None and self.touches(found, opening, ignore, links[1], geoms=links[0]):

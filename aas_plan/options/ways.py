@@ -1,0 +1,146 @@
+"""A way in under a roof found by search on the model, where no straight or L-shaped one is clear.
+
+Putting a bowl into a drawer that is open only just past LIBERO's threshold: the handles of the
+drawers above stand out over it, and the bowl passes between them and the drawer's front wall only
+if it comes down in front of the handles, goes in under them as it sinks, and leans its far side
+down on the way (its rim under the handle, its foot over the wall). Such a way is found here on a
+grid of grip poses in the vertical plane along the way in — how far back along it, how high above
+the release, how far the hand leans its far side down — each pose checked on the model (the arm,
+the hand and the held object, as it hangs, clear of everything by a margin, with the inverse
+kinematics solved to a fraction of that), searched from the release
+upward (A*, poses checked only as the search reaches them), and the path kept where it turns.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+from aas_plan.options.control import axis_rotation, rotation_error
+from aas_plan.options.reach import Probe
+from aas_plan.options.world import World
+
+ALONG = 0.004  # grid step (m) along the way in
+UP = 0.005  # and in height
+BACK, AHEAD = 0.06, 0.02  # the grid runs this far (m) back along the way in, and on past the release
+RISE = 0.08  # and this high above it: from its top row the hand comes straight down
+TILTS = np.arange(4) * 0.1  # how far (rad) the hand may lean its far side down on the way
+TILT_COST = 0.5  # a step with the hand leaned costs this much more per tenth of a radian
+CLEARANCE = 0.003  # the hand and the held object keep this far (m) from everything at each pose
+MAX_POSES = 1500  # poses checked on the model for one way at most
+
+#: A way in: grip-site positions and frames from the top of it down to the release.
+Way = list[tuple[np.ndarray, np.ndarray]]
+
+
+@contextmanager
+def holding(w: World, obj: str) -> Iterator[Probe]:
+    """The probe, synced to the live state, with ``obj`` carried in the hand as it hangs now."""
+    probe = w.probe_now()
+    body = w.body(obj)
+    probe.hold(body, *probe.relative(body, *probe.pose(probe.q)))
+    try:
+        yield probe
+    finally:
+        probe.release()
+
+
+def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.ndarray) -> Way | None:
+    """The way in to the grip pose ``release``, ``frame`` from ``RISE`` above it, coming in along
+    the horizontal ``side``: the cheapest chain of grid poses clear on the model (steps to any of
+    the 26 neighbours, leaning costing more), None where there is none within ``MAX_POSES``."""
+    side = np.array([side[0], side[1], 0.0]) / max(float(np.linalg.norm(side[:2])), 1e-9)
+    axis = np.cross([0.0, 0.0, 1.0], side)  # turning about it takes the far side down
+    backs = round(BACK / ALONG)
+    shape = (backs + round(AHEAD / ALONG) + 1, round(RISE / UP) + 1, len(TILTS))
+    frames = [axis_rotation(axis, float(t)) @ frame for t in TILTS]
+
+    def pose(cell: tuple[int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+        a, b, k = cell
+        return release + side * (a - backs) * ALONG + np.array([0.0, 0.0, b * UP]), frames[k]
+
+    with holding(w, obj) as probe:
+        seeds: dict[tuple[int, int, int], np.ndarray] = {}
+        clear: dict[tuple[int, int, int], bool] = {}
+
+        def free(cell: tuple[int, int, int], seed: np.ndarray) -> bool:
+            if cell not in clear:
+                q = probe.solve(*pose(cell), seed, fine=True)
+                ok = q is not None and not probe.touches(q, ignore=w.bodies(obj), clearance=CLEARANCE)
+                clear[cell] = ok
+                if ok and q is not None:
+                    seeds[cell] = q
+            return clear[cell]
+
+        start = (backs, 0, 0)
+        first = w.solve(*pose(start))
+        first = None if first is None else probe.solve(*pose(start), first, fine=True)
+        if first is None or not free(start, first):
+            return None
+        top = shape[1] - 1
+        came: dict[tuple[int, int, int], tuple[int, int, int] | None] = {start: None}
+        cost = {start: 0.0}
+        queue = [(float(top), 0.0, start)]
+        steps = [d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)]
+        while queue and len(clear) < MAX_POSES:
+            _, spent, cell = heapq.heappop(queue)
+            if spent > cost[cell]:
+                continue
+            if cell[1] == top and cell[2] == 0:
+                return _corners([pose(c) for c in _back(came, cell)])
+            for d in steps:
+                nxt = (cell[0] + d[0], cell[1] + d[1], cell[2] + d[2])
+                if not all(0 <= nxt[i] < shape[i] for i in range(3)):
+                    continue
+                step_cost = 1.0 + TILT_COST * max(cell[2], nxt[2])
+                if spent + step_cost >= cost.get(nxt, np.inf) or not free(nxt, seeds[cell]):
+                    continue
+                cost[nxt], came[nxt] = spent + step_cost, cell
+                heapq.heappush(queue, (spent + step_cost + (top - nxt[1]), spent + step_cost, nxt))
+    return None
+
+
+def _back(
+    came: dict[tuple[int, int, int], tuple[int, int, int] | None], cell: tuple[int, int, int]
+) -> list[tuple[int, int, int]]:
+    """The cells from ``cell`` (the top) back to the search's start (the release)."""
+    out = [cell]
+    while (before := came[out[-1]]) is not None:
+        out.append(before)
+    return out
+
+
+def _corners(way: Way) -> Way:
+    """The poses of ``way`` where it turns or the lean changes (and its ends)."""
+    keep = [way[0]]
+    for before, here, after in zip(way, way[1:], way[2:], strict=False):
+        straight = np.allclose(here[0] - before[0], after[0] - here[0], atol=1e-6)
+        if not (straight and np.allclose(before[1], here[1]) and np.allclose(here[1], after[1])):
+            keep.append(here)
+    return [*keep, way[-1]] if len(way) > 1 else keep
+
+
+def dense(way: Way, step: float) -> Way:
+    """``way`` with poses every ``step`` (m) along each straight run, the frame turning evenly
+    along it from the run's start to its end (OSC, asked to turn at once, strays off the way)."""
+    out = [way[0]]
+    for (a, start), (b, end) in itertools.pairwise(way):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        turn = rotation_error(end, start)  # axis times angle, in the world
+        angle = float(np.linalg.norm(turn))
+        axis = turn / angle if angle > 1e-9 else np.array([0.0, 0.0, 1.0])
+        out.extend((a + (b - a) * k / n, axis_rotation(axis, angle * k / n) @ start) for k in range(1, n + 1))
+    return out
+
+
+def rises_clear(w: World, height: float) -> bool:
+    """Whether the empty hand, open, can go straight up from where it is by ``height`` (m) touching
+    nothing (out of a drawer under a handle without going back the way it came in)."""
+    probe = w.probe_now()
+    pos, frame = probe.pose(probe.q)
+    way = [(pos + np.array([0.0, 0.0, height]), frame)]
+    return probe.free_path(way, probe.q, opening=0.04, clearance=CLEARANCE, step=0.01) is not None
