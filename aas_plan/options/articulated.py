@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Generator, Iterator
 
+import mujoco
 import numpy as np
 
 from aas_plan.options.control import (
@@ -13,6 +14,7 @@ from aas_plan.options.control import (
     Action,
     axis_rotation,
     hold,
+    level,
     move,
     nearest_yaw,
     rise_to,
@@ -20,7 +22,7 @@ from aas_plan.options.control import (
     top_down,
 )
 from aas_plan.options.geometry import geom_points, subtree
-from aas_plan.options.grasping import RETREAT, pinch
+from aas_plan.options.grasping import ARM_CLEARANCE, RETREAT, pinch
 from aas_plan.options.world import World
 
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
@@ -183,23 +185,46 @@ def _drag(w: World, out: np.ndarray, handle: np.ndarray, travel: float) -> Itera
 def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) -> np.ndarray:
     """How the closed fingers push a front along ``way`` (grip-site points): pointing down,
     across the push or along it, upright or leaning back off the front (the forearm kept off
-    what stands above it); the first the model admits, touching nothing but the moving part."""
+    what stands above it), or level along the push; the first the model admits, touching nothing
+    but the moving part and what rests on it (the arm's links ``ARM_CLEARANCE`` clear: OSC's
+    posture strays from the probe's, and pushing low under a cabinet's top the forearm comes near
+    it)."""
     arm = w.arm
     heading = float(np.arctan2(out[1], out[0]))
     side = np.cross(np.array([0.0, 0.0, 1.0]), out)
     side /= np.linalg.norm(side)
     upright = [top_down(nearest_yaw(heading + turn, arm.yaw, arm)) for turn in (np.pi / 2, 0.0)]
     frames: list[np.ndarray] = [axis_rotation(side, lean) @ f for lean in LEANS for f in upright]
+    # last, the hand level, its fingertips first: all of it as low as the front (a bottom drawer
+    # under the handles of the drawers above, where a hand pointing down meets them)
+    frames.append(level(float(np.arctan2(-out[1], -out[0]))))
     part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
+    part |= _riding(w, part)
     probe = w.probe_now()
+    arm_links = probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms))
+    links = (np.flatnonzero(arm_links), ARM_CLEARANCE)
     for frame in frames:
         q = w.solve(way[0], frame)
         if q is None:
             continue
         path = [(p, frame) for p in way[1:]]
-        if probe.free_path(path, q, 0.0, ignore=part, clearance=PUSH_CLEARANCE) is not None:
+        if probe.free_path(path, q, 0.0, ignore=part, clearance=PUSH_CLEARANCE, links=links) is not None:
             return frame
     return frames[0]
+
+
+def _riding(w: World, part: set[int]) -> set[int]:
+    """The free bodies resting on ``part`` (a bowl in a drawer): they move with it, so a hand
+    pushing the part on is not in their way."""
+    m, d = w.model, w.data
+    free = {int(m.jnt_bodyid[j]) for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE}
+    out: set[int] = set()
+    for c in d.contact[: d.ncon]:
+        a, b = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+        for mine, other in ((a, b), (b, a)):
+            if mine in part and other in free:
+                out |= subtree(m, other)
+    return out
 
 
 def _door(w: World, joint: int, goal: float) -> tuple[np.ndarray, np.ndarray, float]:

@@ -5,6 +5,7 @@ in their own modules."""
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator
 
 import numpy as np
@@ -31,8 +32,9 @@ NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushi
 SHORT = 0.002  # a thing carried in under a roof this far (m) short of its spot is moved on in
 UPRIGHT = 0.1  # a held thing tilted less than this (rad) hangs upright
 MOSTLY_COVERED = 0.5  # a roof over more than this share of a place's box covers most of it
-# a searched way in is followed by poses this far apart (m), each to within this, in so many frames
-PATH_STEP, PATH_TOL, PATH_STEPS = 0.01, 0.003, 8
+# a searched way in is followed with requested steps of at most this (m), each pose to within
+# this (m), where it leans in poses this far apart (m), taking at most so many frames each
+PATH_MAX_STEP, PATH_TOL, PATH_STEP, PATH_STEPS = 0.02, 0.003, 0.02, 8
 TOP_DOWN_STACK = 0.10  # a hand pointing down takes this much (m) over what it holds (fingers, hand)
 
 
@@ -165,13 +167,17 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     if place.path:  # a way in found by search: slowly along it, leaning as it does, and back out
         poses = place.poses(travel)
         yield from move(arm, poses[1][0], poses[1][1], CLOSE, tol=0.006, max_step=0.03, settle=True)
-        for point, frame in ways.dense(poses[1:], PATH_STEP):  # each pose reached before the next
-            yield from move(arm, point, frame, CLOSE, tol=PATH_TOL, max_step=PATH_STEP, max_steps=PATH_STEPS)
+        for (a, turn_from), (b, frame) in itertools.pairwise(poses[1:]):
+            if np.allclose(turn_from, frame):  # a straight run: straight along it
+                yield from move(arm, b, frame, CLOSE, tol=PATH_TOL, max_step=PATH_MAX_STEP, max_steps=30)
+                continue
+            for point, lean in ways.dense([(a, turn_from), (b, frame)], PATH_STEP)[1:]:  # leaning evenly
+                yield from move(
+                    arm, point, lean, CLOSE, tol=PATH_TOL, max_step=PATH_MAX_STEP, max_steps=PATH_STEPS
+                )
         yield from hold(arm, arm.pos, poses[-1][1], OPEN, 6)
-        if not ways.rises_clear(w, RETREAT):  # out the way it came
-            for point, frame in reversed(poses[1:-1]):
-                yield from move(arm, point, frame, OPEN, tol=0.015, max_step=0.03)
-        yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.mat, OPEN, tol=0.02)
+        for point, frame in ways.way_out(w, poses[1:], RETREAT):  # it ends rising RETREAT
+            yield from move(arm, point, frame, OPEN, tol=0.015, max_step=0.03)
         return
     if place.side is not None:  # under a roof: down outside it, in along the side, down to the release
         yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)

@@ -8,7 +8,8 @@ grid of grip poses in the vertical plane along the way in — how far back along
 the release, how far the hand leans its far side down — each pose checked on the model (the arm,
 the hand and the held object, as it hangs, clear of everything by a margin, with the inverse
 kinematics solved to a fraction of that), searched from the release
-upward (A*, poses checked only as the search reaches them), and the path kept where it turns.
+upward (A*, poses checked only as the search reaches them), and the path shortened to the fewest
+straight runs the model admits.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ TILTS = np.arange(4) * 0.1  # how far (rad) the hand may lean its far side down 
 TILT_COST = 0.5  # a step with the hand leaned costs this much more per tenth of a radian
 CLEARANCE = 0.003  # the hand and the held object keep this far (m) from everything at each pose
 MAX_POSES = 1500  # poses checked on the model for one way at most
+SHORTCUT_STEP = 0.002  # a straight run between poses of the way found is checked this often (m)
 
 #: A way in: grip-site positions and frames from the top of it down to the release.
 Way = list[tuple[np.ndarray, np.ndarray]]
@@ -91,7 +93,8 @@ def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.
             if spent > cost[cell]:
                 continue
             if cell[1] == top and cell[2] == 0:
-                return _corners([pose(c) for c in _back(came, cell)])
+                cells = _back(came, cell)
+                return _shortcut(probe, w, obj, [pose(c) for c in cells], [seeds[c] for c in cells])
             for d in steps:
                 nxt = (cell[0] + d[0], cell[1] + d[1], cell[2] + d[2])
                 if not all(0 <= nxt[i] < shape[i] for i in range(3)):
@@ -102,6 +105,27 @@ def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.
                 cost[nxt], came[nxt] = spent + step_cost, cell
                 heapq.heappush(queue, (spent + step_cost + (top - nxt[1]), spent + step_cost, nxt))
     return None
+
+
+def _shortcut(probe: Probe, w: World, obj: str, way: Way, qs: list[np.ndarray]) -> Way:
+    """``way`` with each pose joined straight to the furthest one after it that the model lets
+    the hand and the held object reach in a straight run (the lean turning evenly, poses every
+    ``SHORTCUT_STEP`` clear by ``CLEARANCE``): a grid path's zigzags become a few runs."""
+
+    def straight(i: int, j: int) -> bool:
+        q = qs[i]
+        for pos, frame in dense([way[i], way[j]], SHORTCUT_STEP)[1:]:
+            found = probe.solve(pos, frame, q, fine=True)
+            if found is None or probe.touches(found, ignore=w.bodies(obj), clearance=CLEARANCE):
+                return False
+            q = found
+        return True
+
+    out, i = [way[0]], 0
+    while i < len(way) - 1:
+        i = next(j for j in range(len(way) - 1, i, -1) if j == i + 1 or straight(i, j))
+        out.append(way[i])
+    return out
 
 
 def _back(
@@ -137,10 +161,19 @@ def dense(way: Way, step: float) -> Way:
     return out
 
 
-def rises_clear(w: World, height: float) -> bool:
-    """Whether the empty hand, open, can go straight up from where it is by ``height`` (m) touching
-    nothing (out of a drawer under a handle without going back the way it came in)."""
+def way_out(w: World, way: Way, rise: float) -> Way:
+    """How the open, empty hand leaves the release at the end of ``way``: back along it only as
+    far as from where it can go straight up ``rise`` (m) touching nothing on the probe (out of a
+    drawer from under a handle: the palm past the handle's top), then up; all the way back if
+    from nowhere."""
     probe = w.probe_now()
-    pos, frame = probe.pose(probe.q)
-    way = [(pos + np.array([0.0, 0.0, height]), frame)]
-    return probe.free_path(way, probe.q, opening=0.04, clearance=CLEARANCE, step=0.01) is not None
+    back = [(probe.pose(probe.q)), *way[-2::-1]]
+    q: np.ndarray | None = probe.q
+    for k, (pos, frame) in enumerate(back):
+        q = probe.solve(pos, frame, q) if k else q
+        if q is None:
+            break
+        up = [(pos + np.array([0.0, 0.0, rise]), frame)]
+        if probe.free_path(up, q, opening=0.04, clearance=CLEARANCE, step=0.01) is not None:
+            return back[1 : k + 1] + up
+    return back[1:]
