@@ -87,7 +87,7 @@ def _handle_frame(
     part = subtree(m, int(m.jnt_bodyid[joint]))
     movable = {b for name in w.scene.objects for b in w.bodies(name)}
     handle = set(_handle(w, joint, out).tolist()) | set(np.flatnonzero(np.isin(m.geom_bodyid, list(movable))))
-    links = np.flatnonzero(w.probe.robot_geom & ~np.isin(np.arange(m.ngeom), list(w.hand_geoms)))
+    links = w.arm_links
     tried: list[np.ndarray] = []
     for pitch in PITCHES:
         frames = sorted(_facing(out, pitch), key=lambda f: float(np.linalg.norm(rotation_error(f, arm.mat))))
@@ -201,8 +201,7 @@ def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) ->
     part = subtree(w.model, int(w.model.jnt_bodyid[joint]))
     part |= _riding(w, part)
     probe = w.probe_now()
-    arm_links = probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms))
-    links = (np.flatnonzero(arm_links), ARM_CLEARANCE)
+    links = (w.arm_links, ARM_CLEARANCE)
     for frame in frames:
         q = w.solve(way[0], frame)
         if q is None:

@@ -73,7 +73,7 @@ def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
     start = w.solve(approach_start(grasp, frame, top), frame)
     if start is None:
         return False
-    links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    links = w.arm_links
     if probe.touches(start, opening, clearance=ARM_CLEARANCE, geoms=links):
         return False
     return (

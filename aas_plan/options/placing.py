@@ -498,7 +498,7 @@ def clear_way(w: World, obj: str, place: Placement, travel: float) -> bool:
     """On the model: the arm reaches the release pose by `Placement.way_in` from ``travel``, and
     neither the robot nor the held object (carried as it hangs now) touches anything on the way
     (a searched way, whose poses are checked already, with a hair less to spare)."""
-    with ways.holding(w, obj) as probe:
+    with w.holding(obj) as probe:
         (first, frame), *rest = place.poses(travel)
         start = w.solve(first, frame)
         if start is None:
@@ -513,7 +513,7 @@ def release_clear(w: World, obj: str, place: Placement) -> bool:
     """Whether the hand and the held object (as it hangs now) are clear of everything at the
     release pose: where they are does not depend on the arm's posture, so a roof over the spot
     shows here at once, whichever way in (False only where the model is sure)."""
-    with ways.holding(w, obj) as probe:
+    with w.holding(obj) as probe:
         end = w.solve(place.grip, as_matrix(place.orientation))
         if end is None:
             return True  # not found from here: the way in decides

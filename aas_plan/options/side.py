@@ -98,7 +98,7 @@ def reachable(w: World, pinch: SidePinch, travel: float) -> bool:
     first = w.solve(above, pinch.frame)
     if first is None:
         return False
-    links = np.flatnonzero(probe.robot_geom & ~np.isin(np.arange(w.model.ngeom), list(w.hand_geoms)))
+    links = w.arm_links
     if probe.touches(first, pinch.half_open, clearance=ARM_CLEARANCE, geoms=links):
         return False
     way = [(pinch.start, pinch.frame), (pinch.pos, pinch.frame)]

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Collection
 
 import numpy as np
 
 from aas_plan.options.control import axis_rotation, rotation_error
+from aas_plan.options.geometry import HALF_OPEN
 from aas_plan.options.reach import Probe
 from aas_plan.options.world import World
 
@@ -39,18 +39,6 @@ SHORTCUT_STEP = 0.002  # a straight run between poses of the way found is checke
 Way = list[tuple[np.ndarray, np.ndarray]]
 
 
-@contextmanager
-def holding(w: World, obj: str) -> Iterator[Probe]:
-    """The probe, synced to the live state, with ``obj`` carried in the hand as it hangs now."""
-    probe = w.probe_now()
-    body = w.body(obj)
-    probe.hold(body, *probe.relative(body, *probe.pose(probe.q)))
-    try:
-        yield probe
-    finally:
-        probe.release()
-
-
 def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.ndarray) -> Way | None:
     """The way in to the grip pose ``release``, ``frame`` from ``RISE`` above it, coming in along
     the horizontal ``side``: the cheapest chain of grid poses clear on the model (steps to any of
@@ -65,7 +53,7 @@ def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.
         a, b, k = cell
         return release + side * (a - backs) * ALONG + np.array([0.0, 0.0, b * UP]), frames[k]
 
-    with holding(w, obj) as probe:
+    with w.holding(obj) as probe:
         seeds: dict[tuple[int, int, int], np.ndarray] = {}
         clear: dict[tuple[int, int, int], bool] = {}
 
@@ -94,7 +82,7 @@ def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.
                 continue
             if cell[1] == top and cell[2] == 0:
                 cells = _back(came, cell)
-                return _shortcut(probe, w, obj, [pose(c) for c in cells], [seeds[c] for c in cells])
+                return _shortcut(probe, [pose(c) for c in cells], [seeds[c] for c in cells], w.bodies(obj))
             for d in steps:
                 nxt = (cell[0] + d[0], cell[1] + d[1], cell[2] + d[2])
                 if not all(0 <= nxt[i] < shape[i] for i in range(3)):
@@ -107,16 +95,17 @@ def search(w: World, obj: str, release: np.ndarray, frame: np.ndarray, side: np.
     return None
 
 
-def _shortcut(probe: Probe, w: World, obj: str, way: Way, qs: list[np.ndarray]) -> Way:
-    """``way`` with each pose joined straight to the furthest one after it that the model lets
-    the hand and the held object reach in a straight run (the lean turning evenly, poses every
-    ``SHORTCUT_STEP`` clear by ``CLEARANCE``): a grid path's zigzags become a few runs."""
+def _shortcut(probe: Probe, way: Way, qs: list[np.ndarray], ignore: Collection[int]) -> Way:
+    """``way`` (its poses reached with the arm at ``qs``) with each pose joined straight to the
+    furthest one after it that the probe lets the robot and what it carries reach in a straight
+    run (the lean turning evenly, poses every ``SHORTCUT_STEP`` clear by ``CLEARANCE``, bodies in
+    ``ignore`` not counting): a grid path's zigzags become a few runs."""
 
     def straight(i: int, j: int) -> bool:
         q = qs[i]
         for pos, frame in dense([way[i], way[j]], SHORTCUT_STEP)[1:]:
             found = probe.solve(pos, frame, q, fine=True)
-            if found is None or probe.touches(found, ignore=w.bodies(obj), clearance=CLEARANCE):
+            if found is None or probe.touches(found, ignore=ignore, clearance=CLEARANCE):
                 return False
             q = found
         return True
@@ -136,16 +125,6 @@ def _back(
     while (before := came[out[-1]]) is not None:
         out.append(before)
     return out
-
-
-def _corners(way: Way) -> Way:
-    """The poses of ``way`` where it turns or the lean changes (and its ends)."""
-    keep = [way[0]]
-    for before, here, after in zip(way, way[1:], way[2:], strict=False):
-        straight = np.allclose(here[0] - before[0], after[0] - here[0], atol=1e-6)
-        if not (straight and np.allclose(before[1], here[1]) and np.allclose(here[1], after[1])):
-            keep.append(here)
-    return [*keep, way[-1]] if len(way) > 1 else keep
 
 
 def dense(way: Way, step: float) -> Way:
@@ -174,6 +153,6 @@ def way_out(w: World, way: Way, rise: float) -> Way:
         if q is None:
             break
         up = [(pos + np.array([0.0, 0.0, rise]), frame)]
-        if probe.free_path(up, q, opening=0.04, clearance=CLEARANCE, step=0.01) is not None:
+        if probe.free_path(up, q, opening=HALF_OPEN, clearance=CLEARANCE, step=0.01) is not None:
             return back[1 : k + 1] + up
     return back[1:]

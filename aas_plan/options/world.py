@@ -4,6 +4,8 @@ names, and the schema's facts evaluated on the current state (through `Replay`).
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import mujoco
 import numpy as np
@@ -49,6 +51,9 @@ class World:
         self.then: tuple[tuple[str, ...], ...] = ()
         self._hand = hand_geoms(model)
         self.hand_geoms = {int(g) for g in np.flatnonzero(self._hand)}
+        #: The arm's own geoms, the hand's left out: they keep a wider berth on the probe, since
+        #: OSC's posture strays from the probe's.
+        self.arm_links = np.flatnonzero(self.probe.robot_geom & ~self._hand)
 
     def state(self) -> np.ndarray:
         """LIBERO's flattened state ``[time, qpos, qvel]`` of the live data."""
@@ -90,6 +95,17 @@ class World:
         """The probe, synced to the live state."""
         self.probe.sync(self.data)
         return self.probe
+
+    @contextmanager
+    def holding(self, name: str) -> Iterator[Probe]:
+        """The probe, synced to the live state, with ``name`` carried in the hand as it hangs now."""
+        probe = self.probe_now()
+        body = self.body(name)
+        probe.hold(body, *probe.relative(body, *probe.pose(probe.q)))
+        try:
+            yield probe
+        finally:
+            probe.release()
 
     def observe(self) -> frozenset[Fact]:
         """The schema facts that hold now, as a planner reads them to plan again from here."""
