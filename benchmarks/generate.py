@@ -11,7 +11,8 @@ relative to the file or to LIBERO's bddl folder) instead of whole suites: new ta
 scenes. Prints JSON: per task and per suite successes / attempts, recoveries, verified segments,
 the failure reasons, and frames per second of generation (all frames of all rollouts, over the
 whole `generate` call: env set-up, resets, planning, policies and steps) against the raw env
-rate (the same task's stored actions replayed in the same worker, steps alone).
+rate (the same task's stored actions replayed in the same worker, steps alone), and against the
+same env with robosuite's observables off, as `generate` steps it.
 """
 
 from __future__ import annotations
@@ -54,12 +55,15 @@ def _verified(path: Path, bddl: str) -> dict[str, int]:
     return out
 
 
-def _raw_rate(bddl: str, path: Path | None, steps: int) -> float:
+def _raw_rates(bddl: str, path: Path | None, steps: int) -> tuple[float, float]:
     """The env's own step rate on what was generated: the first stored demo's actions replayed
     from its first state in its own model (as LIBERO's replay does), timed over the steps alone;
-    with nothing stored, ``steps`` zero actions after a reset."""
+    with nothing stored, ``steps`` zero actions after a reset. Twice: as LIBERO builds the env
+    (the rate generation is held to), then with robosuite's observables off, as `generate` steps
+    it (`quiet_observables`)."""
     from libero.libero.envs.env_wrapper import ControlEnv
 
+    from aas_plan.options.generate import quiet_observables
     from aas_plan.sim import DemoFile
 
     env = ControlEnv(
@@ -67,20 +71,26 @@ def _raw_rate(bddl: str, path: Path | None, steps: int) -> float:
     )
     env.reset()
     actions = np.zeros((steps, 7))
+    first = env.sim.get_state().flatten()
     if path is not None and path.exists():
         with DemoFile(path) as demos:
             demo = next(iter(demos), None)
             if demo is not None:
                 env.env.reset_from_xml_string(demo.model_xml)
-                env.sim.set_state_from_flattened(demo.states_at([0])[0])
-                env.sim.forward()
                 actions = np.asarray(demo.dataset("actions"))
-    start = time.perf_counter()
-    for action in actions:
-        env.step(action)
-    rate = len(actions) / (time.perf_counter() - start)
+                first = demo.states_at([0])[0]
+    rates = []
+    for quiet in (False, True):
+        if quiet:
+            quiet_observables(env)
+        env.sim.set_state_from_flattened(first)
+        env.sim.forward()
+        start = time.perf_counter()
+        for action in actions:
+            env.step(action)
+        rates.append(len(actions) / (time.perf_counter() - start))
     env.close()
-    return rate
+    return rates[0], rates[1]
 
 
 def _task(job: tuple[str, int, int, str, str, int]) -> dict[str, Any]:
@@ -111,7 +121,8 @@ def _task(job: tuple[str, int, int, str, str, int]) -> dict[str, Any]:
     if report.path is not None and report.successes:
         row["verification"] = _verified(report.path, bddl)
     if rate_steps:
-        row["raw_fps"] = round(_raw_rate(bddl, report.path, rate_steps), 1)
+        raw, quiet = _raw_rates(bddl, report.path, rate_steps)
+        row["raw_fps"], row["raw_fps_quiet"] = round(raw, 1), round(quiet, 1)
     return row
 
 
@@ -147,6 +158,8 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     # the raw rate each task's frames would have taken at, weighted by those frames
     raw_seconds = sum(r.get("frames", 0) / r["raw_fps"] for r in rows if r.get("raw_fps"))
     raw_frames = sum(r.get("frames", 0) for r in rows if r.get("raw_fps"))
+    quiet_seconds = sum(r.get("frames", 0) / r["raw_fps_quiet"] for r in rows if r.get("raw_fps_quiet"))
+    quiet_frames = sum(r.get("frames", 0) for r in rows if r.get("raw_fps_quiet"))
     return {
         "successes": ok,
         "attempts": tried,
@@ -164,6 +177,11 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "raw_env_fps": round(raw_frames / raw_seconds, 1) if raw_seconds else None,
         "ratio_to_raw_env": round((frames / seconds) / (raw_frames / raw_seconds), 3)
         if seconds and raw_seconds
+        else None,
+        # the same env with robosuite's observables off, as `generate` steps it
+        "raw_env_quiet_fps": round(quiet_frames / quiet_seconds, 1) if quiet_seconds else None,
+        "ratio_to_quiet_env": round((frames / seconds) / (quiet_frames / quiet_seconds), 3)
+        if seconds and quiet_seconds
         else None,
     }
 

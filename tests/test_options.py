@@ -69,8 +69,12 @@ def test_generated_demos_succeed_and_carry_their_segmentation(
 def test_generated_demo_replays_in_libero(generated: Generated) -> None:
     """Every demo, rebuilt from its model XML in a fresh env (as LIBERO's create_dataset does)
     and driven by its recorded actions, reproduces the recorded states (the later rollouts too,
-    which `generate` runs without a recompile) and LIBERO's own success check passes at the end."""
+    which `generate` runs without a recompile) and LIBERO's own success check passes at the end;
+    its low-dim datasets, computed on the live model, are those of the file's model compiled."""
     from libero.libero.envs.env_wrapper import ControlEnv
+
+    from aas_plan.sim.assets import compile_model
+    from aas_plan.sim.proprio import proprio
 
     bddl, report = generated["bowl"]
     assert report.path is not None
@@ -86,6 +90,8 @@ def test_generated_demo_replays_in_libero(generated: Generated) -> None:
             try:
                 states = demo.states_at(list(range(demo.T)))
                 actions = np.asarray(demo.dataset("actions"))
+                for name, low in proprio(compile_model(demo.model_xml), states).items():
+                    np.testing.assert_allclose(demo.dataset(name), low, rtol=0, atol=1e-12, err_msg=name)
                 env.reset()
                 env.env.reset_from_xml_string(demo.model_xml)
                 env.sim.set_state_from_flattened(states[0])

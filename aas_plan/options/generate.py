@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -25,7 +25,7 @@ from aas_plan.provenance import write_provenance
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import control_env
-from aas_plan.sim.proprio import with_proprio
+from aas_plan.sim.proprio import proprio, with_proprio
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
 #: low table): before recording, step at least this many times (a falling object moves at
@@ -49,6 +49,8 @@ class Rollout:
     obs: dict[str, list[np.ndarray]] = field(default_factory=dict)
     #: An error that ended the rollout outside the options (the env itself), as text.
     error: str = ""
+    #: LIBERO's low-dim datasets of the states (`proprio`), computed on the model that ran them.
+    low_dim: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def reason(self) -> str:
@@ -106,7 +108,18 @@ def _env(bddl: str, images: bool) -> Any:
             "camera_widths": 128,
             "hard_reset": False,
         }
-    return control_env(bddl, **kwargs)
+    env = control_env(bddl, **kwargs)
+    quiet_observables(env, keep=[f"{camera}_image" for camera in CAMERAS] if images else [])
+    return env
+
+
+def quiet_observables(env: Any, keep: Sequence[str] = ()) -> None:
+    """Turn off robosuite's observables but ``keep``: it updates each of them on every one of a
+    step's 25 physics substeps (~8 % of a step), and generation reads none of them but the camera
+    images (the low-dim datasets come from the states, `proprio`). The physics is the same."""
+    for name in env.env.observation_names:
+        if name not in keep:
+            env.env.modify_observable(name, "enabled", False)
 
 
 #: ``disturb(world, frame)``, called after each step: change the live scene (a robustness study
@@ -238,7 +251,10 @@ def _rollout(
         record(np.zeros(7))  # the final frame's images
     env.sim.forward()  # LIBERO's own check on fresh kinematics, as a replay of the file sees it
     success = bool(env.env._check_success()) and episode.completed
-    return Rollout(index, label, success, episode, xml, record.obs)
+    # on the live model, compiled from ``xml`` (or, after a later reset, moved as it records):
+    # the same poses as the file's model gives, without compiling it again
+    low = proprio(env.sim.model._model, np.asarray(episode.states))
+    return Rollout(index, label, success, episode, xml, record.obs, low_dim=low)
 
 
 @dataclass(frozen=True)
@@ -333,7 +349,8 @@ def generate(
                     dones=rewards.astype(np.uint8),
                     obs={k: np.asarray(v) for k, v in roll.obs.items() if v},
                     attrs=attrs,
-                )
+                ),
+                low=roll.low_dim or None,
             )
         )
     written = failures_file = None

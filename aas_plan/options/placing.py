@@ -254,14 +254,17 @@ def stands_in(w: World, obj: str, target: str) -> bool:
     height alone."""
     if not w.is_region(target) or ("container", target) not in w.problem.init:
         return True
-    return any(not p.tilted for p in candidates(w, obj, target))
+    return any(not p.tilted for p in candidates(w, obj, target, stop_at_upright=True))
 
 
-def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -> list[Placement]:
+def candidates(
+    w: World, obj: str, target: str, hmap: HeightMap | None = None, stop_at_upright: bool = False
+) -> list[Placement]:
     """Every spot × wrist turn where the object would rest inside the target by LIBERO's test,
     lowest support first, a spot where it would rest tilted last (among equals the centre, or,
     when the object takes more than half the region, an end of it nearest where it comes from:
-    room is left for another). Under a roof, ways in from the side at each of ``LIFTS``."""
+    room is left for another). Under a roof, ways in from the side at each of ``LIFTS``. With
+    ``stop_at_upright``, only the first found where it would rest upright, if any (`stands_in`)."""
     arm, d = w.arm, w.data
     grip, yaw = arm.pos, arm.yaw
     pts = w.points(obj)
@@ -339,6 +342,8 @@ def candidates(w: World, obj: str, target: str, hmap: HeightMap | None = None) -
                 edge=k >= plain,
                 lean=lean,
             )
+            if stop_at_upright and not place.tilted:
+                return [place]
             out.append(place)
     out.sort(key=lambda p: (p.edge, p.score))
     if hidden is None:

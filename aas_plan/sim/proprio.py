@@ -93,13 +93,17 @@ def proprio(model: mujoco.MjModel, states: np.ndarray) -> dict[str, np.ndarray]:
     }
 
 
-def with_proprio(record: DemoRecord, model: mujoco.MjModel | None = None) -> DemoRecord:
-    """``record`` with whichever of LIBERO's low-dim datasets it lacks computed from its states
-    (in ``model``, or its own ``model_file`` compiled), so every file written has them."""
+def with_proprio(
+    record: DemoRecord, model: mujoco.MjModel | None = None, low: dict[str, np.ndarray] | None = None
+) -> DemoRecord:
+    """``record`` with whichever of LIBERO's low-dim datasets it lacks: ``low`` (`proprio` of its
+    states, computed already) or computed from its states in ``model``, or in its own
+    ``model_file`` compiled (a second or so for a LIBERO scene), so every file written has them."""
     have = {f"obs/{k}" for k in record.obs} | set(record.extra)
     if have >= set(LOW_DIM):
         return record
-    low = proprio(model or compile_model(record.model_file), np.asarray(record.states))
+    if low is None:
+        low = proprio(model or compile_model(record.model_file), np.asarray(record.states))
     obs = {**{k[4:]: v for k, v in low.items() if k.startswith("obs/")}, **record.obs}
     extra = {**{k: v for k, v in low.items() if not k.startswith("obs/")}, **record.extra}
     return replace(record, obs=obs, extra=extra)
