@@ -70,17 +70,20 @@ def _raw_rates(bddl: str, path: Path | None, steps: int) -> tuple[float, float]:
         bddl_file_name=bddl, use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False
     )
     env.reset()
-    actions = np.zeros((steps, 7))
-    first = env.sim.get_state().flatten()
+    actions, xml, first = np.zeros((steps, 7)), None, env.sim.get_state().flatten()
     if path is not None and path.exists():
         with DemoFile(path) as demos:
             demo = next(iter(demos), None)
             if demo is not None:
-                env.env.reset_from_xml_string(demo.model_xml)
-                actions = np.asarray(demo.dataset("actions"))
+                actions, xml = np.asarray(demo.dataset("actions")), demo.model_xml
                 first = demo.states_at([0])[0]
     rates = []
     for quiet in (False, True):
+        # each pass from a reset: the env counts steps towards its horizon
+        if xml is not None:
+            env.env.reset_from_xml_string(xml)
+        else:
+            env.reset()
         if quiet:
             quiet_observables(env)
         env.sim.set_state_from_flattened(first)
