@@ -10,9 +10,9 @@ scenes, giving demonstrations with known boundaries.
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
 from aas_plan.domain import to_pddl, to_up
 from aas_plan.errors import AASError
-from aas_plan.htn import TaskTree, decompose, to_hddl
+from aas_plan.htn import to_hddl
 from aas_plan.options import generate
-from aas_plan.planning import NoPlan, Plan, PlannerError, Step, plan
+from aas_plan.planning import NoPlan, Plan, PlannerError, Step, TaskTree, decompose, plan
 from aas_plan.schema import LIBERO_SCHEMA, Schema
 from aas_plan.sim.segmenter import StateSegmenter
 from aas_plan.sim.verify import verify

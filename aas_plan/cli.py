@@ -17,13 +17,13 @@ from tqdm import tqdm
 
 from aas_plan._files import write_text_atomic
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
-from aas_plan.bddl.model import formula_atoms
+from aas_plan.bddl.nodes import formula_atoms
 from aas_plan.domain import domain_text, to_pddl
 from aas_plan.errors import AASError
-from aas_plan.htn import LIBERO_HTN, decompose, to_hddl
+from aas_plan.htn import LIBERO_HTN, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
 from aas_plan.options.execute import MAX_RECOVERIES
-from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, plan
+from aas_plan.planning import DEFAULT_TIME_LIMIT, NoPlan, PlannerError, decompose, plan
 from aas_plan.schema import LIBERO_SCHEMA
 from aas_plan.segments import (
     DurationModel,

@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aas_plan import BDDLError, BDDLWarning, Scene, parse_bddl
-from aas_plan.bddl import PREDICATE_ARITY, Atom, Region
-from aas_plan.bddl.model import And, Not, Or
+from aas_plan.bddl import PREDICATE_ARITY, Atom, Region, bddl_text
+from aas_plan.bddl.nodes import And, Not, Or
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_TEXTS = [p.read_text() for p in sorted((ROOT / "bddl").glob("*.bddl"))]
@@ -72,7 +72,7 @@ def scenes(draw: st.DrawFn) -> Scene:
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenes())
 def test_random_valid_scenes_round_trip(scene: Scene) -> None:
-    assert parse_bddl(scene.to_bddl(), strict=True) == scene
+    assert parse_bddl(bddl_text(scene), strict=True) == scene
     assert Scene.model_validate_json(scene.model_dump_json()) == scene
 
 
@@ -113,4 +113,4 @@ def test_corrupted_real_files_raise_only_located_bddl_errors(text: str) -> None:
     # What still parses is a valid scene that survives its own round trip.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BDDLWarning)
-        assert parse_bddl(scene.to_bddl()) == scene
+        assert parse_bddl(bddl_text(scene)) == scene

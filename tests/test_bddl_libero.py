@@ -10,6 +10,7 @@ from typing import Any
 import pytest
 
 from aas_plan import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
+from aas_plan.bddl import bddl_text
 from aas_plan.bddl.check import range_problem
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
@@ -100,7 +101,7 @@ def test_round_trip_every_shipped_file(libero_files: list[Path]) -> None:
         scene = _lenient(path)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BDDLWarning)
-            again = parse_bddl(scene.to_bddl(), f"{path.name} (rewritten)")
+            again = parse_bddl(bddl_text(scene), f"{path.name} (rewritten)")
         if again != scene or again.model_dump_json() != scene.model_dump_json():
             failures.append(path.name)
         if Scene.model_validate_json(scene.model_dump_json()) != scene:

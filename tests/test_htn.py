@@ -13,7 +13,7 @@ import pytest
 from aas_plan import BDDLWarning, NoPlan, Plan, Scene, TaskTree, decompose, load_bddl, parse_bddl, plan, to_up
 from aas_plan.htn import LIBERO_HTN, Call, HTNDomain, to_hddl
 from aas_plan.htn.hddl import hddl_domain_text
-from aas_plan.planning.planners import validate
+from aas_plan.planning.validation import check_plan
 from aas_plan.schema.notation import lits, params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -199,7 +199,7 @@ def test_aries_solves_a_sample_of_libero_tasks_from_hddl(
         ground = [
             (a.action.name, *(str(p) for p in a.actual_parameters)) for a in result.plan.action_plan.actions
         ]
-        assert validate(to_up(scene), ground).valid, path.name
+        assert check_plan(to_up(scene), ground).valid, path.name
         classical = classical_plans[path]
         assert isinstance(classical, Plan) and len(ground) >= len(classical)
 

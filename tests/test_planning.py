@@ -21,7 +21,7 @@ from aas_plan import (
     to_up,
 )
 from aas_plan.domain import scene_problem
-from aas_plan.planning.planners import validate
+from aas_plan.planning.validation import check_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -299,8 +299,8 @@ def test_validator_rejects_a_broken_plan() -> None:
     result = plan(scene)
     assert isinstance(result, Plan)
     ground = [(s.op, *s.ground) for s in result.steps]
-    assert validate(to_up(scene), ground).valid
-    verdict = validate(to_up(scene), ground[1:])  # skip opening the drawer
+    assert check_plan(to_up(scene), ground).valid
+    verdict = check_plan(to_up(scene), ground[1:])  # skip opening the drawer
     assert not verdict.valid and verdict.reason
 
 

@@ -16,8 +16,9 @@ from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.cli import main
 from aas_plan.segments import Segment, Segmentation
 from aas_plan.sim import DemoFile, DemoRecord, Replay, SimError, remap_assets, write_demo_file
+from aas_plan.sim.facts import abstract_trace
 from aas_plan.sim.libero_env import recording_env
-from aas_plan.sim.verify import abstract_trace, verify
+from aas_plan.sim.verify import verify
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
 TASK = ("libero_goal", "open_the_middle_drawer_of_the_cabinet")
@@ -188,7 +189,7 @@ def test_a_table_zone_precondition_allows_the_settling_offset(
     """LIBERO never checks ``:init`` atoms and objects settle up to ~1 cm outside their 2 cm zone;
     as a precondition ``at(o, zone)`` allows ZONE_SETTLE_SLACK, as an effect On stays LIBERO's."""
     from aas_plan.domain import scene_problem
-    from aas_plan.sim.verify import ZONE_SETTLE_SLACK, SchemaFacts
+    from aas_plan.sim.facts import ZONE_SETTLE_SLACK, SchemaFacts
 
     scene = _scene(libero_task(*TASK))
     with DemoFile(drawer_demo) as demos:

@@ -1,19 +1,10 @@
 """BDDL: LIBERO's task files, parsed with a lark grammar into an immutable pydantic `Scene`."""
 
 from aas_plan.bddl.errors import BDDLError, BDDLWarning
-from aas_plan.bddl.model import (
-    PREDICATE_ARITY,
-    And,
-    Atom,
-    Formula,
-    Not,
-    Or,
-    Region,
-    Scene,
-    Span,
-)
+from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import PREDICATE_ARITY, And, Atom, Formula, Not, Or, Region, Span
 from aas_plan.bddl.parser import load_bddl, parse_bddl
-from aas_plan.bddl.writer import save_bddl
+from aas_plan.bddl.writer import bddl_text, save_bddl
 
 __all__ = [
     "PREDICATE_ARITY",
@@ -27,6 +18,7 @@ __all__ = [
     "Region",
     "Scene",
     "Span",
+    "bddl_text",
     "load_bddl",
     "parse_bddl",
     "save_bddl",

@@ -7,14 +7,11 @@ and `Scene`'s own validator (which refuses an inconsistent scene built in code).
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-from aas_plan.bddl.model import PREDICATE_ARITY, Atom, Range, Span, formula_atoms
-
-if TYPE_CHECKING:
-    from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import PREDICATE_ARITY, Atom, Formula, Range, Region, Span, formula_atoms
 
 #: The only domain LIBERO accepts.
 LIBERO_DOMAIN = "robosuite"
@@ -29,6 +26,31 @@ class Issue:
     expected: tuple[str, ...] = ()
     #: Doubtful but runnable in LIBERO (which accepts it): an error only when parsing strictly.
     doubtful: bool = False
+
+
+class _SceneParts(Protocol):
+    """What the checks read of a scene (`Scene` has it; the checks never import the model)."""
+
+    @property
+    def domain(self) -> str: ...
+    @property
+    def span(self) -> Span | None: ...
+    @property
+    def regions(self) -> Mapping[str, Region]: ...
+    @property
+    def fixtures(self) -> Mapping[str, str]: ...
+    @property
+    def objects(self) -> Mapping[str, str]: ...
+    @property
+    def obj_of_interest(self) -> tuple[str, ...]: ...
+    @property
+    def init(self) -> tuple[Atom, ...]: ...
+    @property
+    def goal(self) -> Formula: ...
+    @property
+    def _domain_span(self) -> Span | None: ...
+    @property
+    def _interest_spans(self) -> tuple[Span, ...]: ...
 
 
 def range_problem(values: Range) -> str | None:
@@ -82,7 +104,7 @@ def _atom_issues(
             )
 
 
-def scene_issues(scene: Scene) -> Iterator[Issue]:
+def scene_issues(scene: _SceneParts) -> Iterator[Issue]:
     """Every semantic issue of a scene, in file order.
 
     Two kinds of fault are only ``doubtful``, because LIBERO runs them and its own files have

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from aas_plan.bddl.model import Span
+from aas_plan.bddl.nodes import Span
 from aas_plan.errors import AASError
 
 

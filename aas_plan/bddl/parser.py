@@ -21,7 +21,8 @@ from lark.exceptions import UnexpectedEOF
 
 from aas_plan.bddl.check import scene_issues
 from aas_plan.bddl.errors import BDDLError, BDDLWarning
-from aas_plan.bddl.model import (
+from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import (
     DEFAULT_RGBA,
     DEFAULT_YAW,
     And,
@@ -30,7 +31,6 @@ from aas_plan.bddl.model import (
     Not,
     Or,
     Region,
-    Scene,
     Span,
     formula_depth,
 )

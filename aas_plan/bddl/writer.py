@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from aas_plan._files import write_text_atomic
-from aas_plan.bddl.model import DEFAULT_RGBA, DEFAULT_YAW, Region, Scene
+from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import DEFAULT_RGBA, DEFAULT_YAW, Region
 
 
 def _numbers(values: tuple[float, ...]) -> str:
@@ -32,7 +33,7 @@ def _typed_lines(table: dict[str, str]) -> list[str]:
     return [f"    {name} - {category}" for name, category in table.items()]
 
 
-def write_text(scene: Scene) -> str:
+def bddl_text(scene: Scene) -> str:
     """The scene as BDDL; `parse_bddl` of the result equals the scene."""
     out = [f"(define (problem {scene.problem})", f"  (:domain {scene.domain})"]
     if scene.requirements:
@@ -56,4 +57,4 @@ def _formula(node: list[Any]) -> str:
 
 def save_bddl(scene: Scene, path: str | os.PathLike[str]) -> Path:
     """Write the scene to ``path`` atomically."""
-    return write_text_atomic(path, write_text(scene))
+    return write_text_atomic(path, bddl_text(scene))

@@ -7,16 +7,14 @@ unit not listed ``Open`` in ``:init`` starts closed, a switchable one not ``Turn
 from __future__ import annotations
 
 import re
-from collections import defaultdict
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
-from aas_plan.bddl.model import Atom, Scene
+from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import Atom
+from aas_plan.domain.literals import Fact
 from aas_plan.errors import AASError
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
-from aas_plan.schema.model import Lit, Operator
-
-Fact = tuple[str, ...]
 
 #: How a LIBERO goal or init atom reads in the schema's predicates.
 LIBERO_TO_SCHEMA = {
@@ -28,37 +26,6 @@ LIBERO_TO_SCHEMA = {
     "turnoff": "turned_off",
     "up": "grasped",
 }
-
-
-Binding = dict[str, str]
-
-
-class FactIndex:
-    """A state's facts by predicate, for matching literals with variables against it."""
-
-    def __init__(self, state: frozenset[Fact]) -> None:
-        self.state = state
-        self.by_pred: dict[str, list[Fact]] = defaultdict(list)
-        for fact in state:
-            self.by_pred[fact[0]].append(fact)
-
-    def matches(self, lits: tuple[Lit, ...], binding: Binding) -> Iterator[Binding]:
-        """Every extension of ``binding`` under which all literals hold in the state."""
-        if not lits:
-            yield binding
-            return
-        lit, rest = lits[0], lits[1:]
-        if not lit.positive:
-            fact = (lit.predicate, *(binding.get(a, a) for a in lit.args))
-            if fact not in self.state:
-                yield from self.matches(rest, binding)
-            return
-        for fact in sorted(self.by_pred.get(lit.predicate, ())):
-            new = dict(binding)
-            if all(
-                new.setdefault(var, value) == value for var, value in zip(lit.args, fact[1:], strict=True)
-            ):
-                yield from self.matches(rest, new)
 
 
 @dataclass(frozen=True)
@@ -85,20 +52,6 @@ class Problem:
         keep = set(static)
         fixed = {f for f in self.init if f[0] in keep}
         return replace(self, init=frozenset(fixed | {f for f in facts if f[0] not in keep}))
-
-
-def apply(op: Operator, args: Sequence[str], state: frozenset[Fact]) -> frozenset[Fact] | None:
-    """The state after ground operator ``op(args)`` (all parameters, implied ones included), or
-    None where its preconditions do not hold: STRIPS progression, the planners' own semantics."""
-    bound = dict(zip((p.name for p in op.params), args, strict=True))
-
-    def ground(lit: Lit) -> Fact:
-        return (lit.predicate, *(bound[a] for a in lit.args))
-
-    for lit in op.pre:
-        if (ground(lit) in state) != lit.positive:
-            return None
-    return (state - {ground(x) for x in op.delete}) | {ground(x) for x in op.add}
 
 
 class SceneError(AASError, ValueError):

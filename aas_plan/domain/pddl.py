@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from aas_plan.domain.facts import Fact, Problem
+from aas_plan.domain.facts import Problem
+from aas_plan.domain.literals import Fact
 from aas_plan.schema.model import Lit, Param, Schema
 
 

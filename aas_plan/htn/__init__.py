@@ -1,10 +1,9 @@
-"""HTN decomposition over the schema's operators: methods as data, a backtracking decomposer,
-task trees that flatten to the same `Plan` as classical planning, and HDDL generation."""
+"""HTN decomposition over the schema's operators: methods as data, a backtracking decomposer and
+HDDL generation. `aas_plan.planning.decompose` turns a decomposition into a validated `Plan`."""
 
 from aas_plan.htn.hddl import to_hddl
 from aas_plan.htn.libero import LIBERO_HTN
 from aas_plan.htn.model import Call, HTNDomain, Method, Task, TaskNode
-from aas_plan.htn.tree import TaskTree, decompose
 
 __all__ = [
     "LIBERO_HTN",
@@ -13,7 +12,5 @@ __all__ = [
     "Method",
     "Task",
     "TaskNode",
-    "TaskTree",
-    "decompose",
     "to_hddl",
 ]

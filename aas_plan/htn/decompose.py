@@ -13,7 +13,8 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
-from aas_plan.domain.facts import Fact, FactIndex, Problem, apply
+from aas_plan.domain.facts import Problem
+from aas_plan.domain.literals import Fact, FactIndex, apply
 from aas_plan.htn.model import HTNDomain, TaskNode
 
 #: Nesting limit: LIBERO's methods nest four deep; a cyclic method set stops here.

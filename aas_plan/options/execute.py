@@ -17,14 +17,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aas_plan.domain.facts import Fact, apply
+from aas_plan.domain.literals import Fact, apply, bind, fact_text, ground, literal_checks
 from aas_plan.options.policies import POLICIES
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan, Step
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
-from aas_plan.sim.verify import bind, fact_text, ground, literal_checks
 
 #: ``step(action)`` advances the env by one control step.
 StepFn = Callable[[np.ndarray], object]
@@ -115,7 +114,7 @@ class _Runner:
 
     def ground(self, step: Step) -> tuple[Operator, dict[str, str]]:
         op = self.schema.operator(step.op)
-        return op, bind(op, step.args, self.w.problem, self.static)
+        return op, bind(op, step.args, self.w.problem.init, self.static)
 
     def failing(self, checks: Sequence[Check]) -> list[str]:
         """The checks that do not hold now, as text ("not on(a, b)" where it must be false)."""

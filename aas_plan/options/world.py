@@ -11,12 +11,13 @@ import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import Fact, Problem, scene_problem
+from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.literals import Fact
 from aas_plan.options.control import Arm
 from aas_plan.options.geometry import Grasp, collision_geoms, geom_points, height_map, subtree
 from aas_plan.options.reach import Probe
+from aas_plan.sim.facts import SchemaFacts, observable_facts
 from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
-from aas_plan.sim.verify import SchemaFacts, observable_facts
 
 
 class World:

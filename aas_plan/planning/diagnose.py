@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-from aas_plan.domain.facts import Fact, Problem
+from aas_plan.bddl.model import Scene
+from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.literals import Fact
+from aas_plan.planning.result import NoPlan
 
 _WHAT = {"movable": "an object", "fixture": "a fixture", "region": "a region"}
 
@@ -40,3 +43,19 @@ def blocked_goals(problem: Problem) -> list[str]:
         if reason is not None and fact not in problem.init:
             lines.append(f"{atom}: {reason}")
     return lines
+
+
+def reachable_problem(source: Scene | Problem, planner: str) -> Problem | NoPlan:
+    """The planning problem of a scene (or ``source`` itself), or the `NoPlan` every planner
+    answers before searching: a scene the schema cannot express, or a goal out of reach."""
+    if isinstance(source, Problem):
+        problem = source
+    else:
+        try:
+            problem = scene_problem(source)
+        except ValueError as err:  # a goal with or/not, or a category the catalog lacks
+            return NoPlan(task=source.task_name, planner=planner, reason=str(err))
+    blocked = blocked_goals(problem)
+    if blocked:
+        return NoPlan(task=problem.task, planner=planner, reason="goal out of reach", blocked=tuple(blocked))
+    return problem

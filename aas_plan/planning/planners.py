@@ -12,13 +12,15 @@ from typing import Any
 
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.parser import load_bddl
-from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.facts import Problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.errors import AASError
-from aas_plan.planning.diagnose import blocked_goals
-from aas_plan.planning.result import NoPlan, Plan, Validation
+from aas_plan.planning.diagnose import reachable_problem
+from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
+from aas_plan.planning.tree import decompose
+from aas_plan.planning.validation import check_plan
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Schema
 
@@ -35,17 +37,21 @@ class _OutOfTime(Exception):
 
 
 def search_pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
-    """Optimal plan via pyperplan's Python API: A* with the admissible LM-cut heuristic."""
+    """Optimal plan via pyperplan's public API (its file parser, grounding, A* with the
+    admissible LM-cut heuristic); the PDDL goes through a temporary folder, removed after."""
     from pyperplan import grounding
     from pyperplan.heuristics.lm_cut import LmCutHeuristic
     from pyperplan.pddl.parser import Parser
     from pyperplan.search.a_star import astar_search
 
-    parser = Parser(None)
-    parser.domInput = domain
-    parsed_domain = parser.parse_domain(read_from_file=False)
-    parser.probInput = problem
-    task = grounding.ground(parser.parse_problem(parsed_domain, read_from_file=False))
+    with tempfile.TemporaryDirectory(prefix="aas-plan-") as folder:
+        files = (os.path.join(folder, "domain.pddl"), os.path.join(folder, "problem.pddl"))
+        for path, text in zip(files, (domain, problem), strict=True):
+            with open(path, "w", encoding="utf-8") as out:
+                out.write(text)
+        parser = Parser(*files)
+        parsed = parser.parse_problem(parser.parse_domain())
+    task = grounding.ground(parsed)
     task.operators.sort(key=lambda op: op.name)  # grounding order follows set order: fix it
 
     class Timed(LmCutHeuristic):  # type: ignore[misc]
@@ -83,20 +89,6 @@ def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]]
     return [(a.action.name, *(str(p) for p in a.actual_parameters)) for a in result.plan.actions]
 
 
-def validate(up: Any, ground_steps: list[tuple[str, ...]]) -> Validation:
-    """Check a ground plan on the UP problem with UP's sequential plan validator."""
-    from unified_planning.plans import ActionInstance, SequentialPlan
-    from unified_planning.shortcuts import PlanValidator
-
-    plan = SequentialPlan(
-        [ActionInstance(up.action(s[0]), [up.object(a) for a in s[1:]]) for s in ground_steps]
-    )
-    with PlanValidator(name="sequential_plan_validator") as validator:
-        result = validator.validate(up, plan)
-    reason = None if result.status.name == "VALID" else str(result.reason or result.status.name)
-    return Validation(valid=reason is None, engine="up:sequential_plan_validator", reason=reason)
-
-
 def plan(
     source: Scene | Problem | str | os.PathLike[str],
     planner: str = "pyperplan",
@@ -117,21 +109,12 @@ def plan(
     if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
         raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
     if planner == "htn":  # one HTN path: the plan is the decomposition tree's
-        from aas_plan.htn.tree import decompose
-
         tree = decompose(source)
         return tree if isinstance(tree, NoPlan) else tree.plan
-    if isinstance(source, Problem):
-        problem, task = source, source.task
-    else:
-        task = source.task_name
-        try:
-            problem = scene_problem(source)
-        except ValueError as err:  # a goal with or/not, or a category the catalog lacks
-            return NoPlan(task=task, planner=planner, reason=str(err))
-    blocked = blocked_goals(problem)
-    if blocked:
-        return NoPlan(task=task, planner=planner, reason="goal out of reach", blocked=tuple(blocked))
+    problem = reachable_problem(source, planner)
+    if isinstance(problem, NoPlan):
+        return problem
+    task = problem.task
     up = up_problem(schema, problem)
     try:
         if planner == "pyperplan":
@@ -149,5 +132,5 @@ def plan(
         language=problem.language,
         planner=planner,
         steps=steps_of(schema, problem, ground),
-        validation=validate(up, ground),
+        validation=check_plan(up, ground),
     )

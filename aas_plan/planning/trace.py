@@ -6,7 +6,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import Fact, scene_problem
+from aas_plan.domain.facts import scene_problem
+from aas_plan.domain.literals import Fact
 from aas_plan.domain.up import up_problem
 from aas_plan.planning.result import Plan
 from aas_plan.schema.libero import LIBERO_SCHEMA

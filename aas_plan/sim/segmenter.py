@@ -30,7 +30,8 @@ import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import Fact, scene_problem
+from aas_plan.domain.facts import scene_problem
+from aas_plan.domain.literals import Fact, bind, fact_text, literal_checks
 from aas_plan.planning.result import Plan
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Schema
@@ -41,8 +42,8 @@ from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
+from aas_plan.sim.facts import SchemaFacts
 from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
-from aas_plan.sim.verify import SchemaFacts, bind, fact_text, literal_checks
 
 GRIP_SITE = "gripper0_grip_site"
 MOVING = 1e-3  # m per frame at pace 1: the grip site moves faster than this
@@ -129,7 +130,7 @@ def step_cues(
     hand = hand_geoms(replay.model)
     for step in plan.steps:
         op = schema.operator(step.op)
-        binding = bind(op, step.args, problem, static)
+        binding = bind(op, step.args, problem.init, static)
         changing = [x for x in op.pre if x.predicate not in static]
         checks.append((literal_checks(op.termination, binding), literal_checks(changing, binding)))
     site = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_SITE, GRIP_SITE)
@@ -295,7 +296,7 @@ class StateSegmenter:
             replay.set_state(demo.states_at([int(cues.frames[i])])[0])
             facts = SchemaFacts(replay, problem)
             op = schema.operator(step.op)
-            checks = literal_checks(op.termination, bind(op, step.args, problem, static))
+            checks = literal_checks(op.termination, bind(op, step.args, problem.init, static))
             failing = [("" if v else "not ") + fact_text(f) for f, v in checks if facts.holds(f) != v]
             if op.lets_go and not hand_clear(replay.data, hand_geoms(replay.model)):
                 failing.append("the hand still touches something")

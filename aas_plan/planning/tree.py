@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import Problem, scene_problem
+from aas_plan.domain.facts import Problem
 from aas_plan.domain.up import up_problem
 from aas_plan.htn.decompose import decompose_problem, leaves
 from aas_plan.htn.libero import LIBERO_HTN
 from aas_plan.htn.model import HTNDomain, TaskNode
-from aas_plan.planning.diagnose import blocked_goals
-from aas_plan.planning.planners import validate
+from aas_plan.planning.diagnose import reachable_problem
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
+from aas_plan.planning.validation import check_plan
 
 
 @dataclass(frozen=True)
@@ -59,17 +59,10 @@ class TaskTree:
 def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
     """Decompose the goal of a scene (or of a `Problem`) into the schema's atomic steps; the flat
     plan is UP-validated."""
-    if isinstance(source, Problem):
-        problem, task = source, source.task
-    else:
-        task = source.task_name
-        try:
-            problem = scene_problem(source)
-        except ValueError as err:  # a goal with or/not, or a category the catalog lacks
-            return NoPlan(task=task, planner="htn", reason=str(err))
-    blocked = blocked_goals(problem)
-    if blocked:
-        return NoPlan(task=task, planner="htn", reason="goal out of reach", blocked=tuple(blocked))
+    problem = reachable_problem(source, "htn")
+    if isinstance(problem, NoPlan):
+        return problem
+    task = problem.task
     roots = decompose_problem(domain, problem)
     if roots is None:
         return NoPlan(
@@ -81,6 +74,6 @@ def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTr
         language=problem.language,
         planner="htn",
         steps=steps_of(domain.schema, problem, ground),
-        validation=validate(up_problem(domain.schema, problem), ground),
+        validation=check_plan(up_problem(domain.schema, problem), ground),
     )
     return TaskTree(task=task, roots=roots, plan=plan)
