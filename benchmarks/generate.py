@@ -63,8 +63,8 @@ def _raw_rates(bddl: str, path: Path | None, steps: int) -> tuple[float, float]:
     it (`quiet_observables`)."""
     from libero.libero.envs.env_wrapper import ControlEnv
 
-    from aas_plan.options.generate import quiet_observables
     from aas_plan.sim import DemoFile
+    from aas_plan.sim.libero_env import quiet_observables
 
     env = ControlEnv(
         bddl_file_name=bddl, use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False

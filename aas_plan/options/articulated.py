@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from collections.abc import Generator, Iterator
 
-import mujoco
 import numpy as np
 
 from aas_plan.options.control import (
@@ -21,9 +20,10 @@ from aas_plan.options.control import (
     rotation_error,
     top_down,
 )
-from aas_plan.options.geometry import geom_points, subtree
+from aas_plan.options.geometry import geom_points
 from aas_plan.options.grasping import ARM_CLEARANCE, RETREAT, pinch
 from aas_plan.options.world import World
+from aas_plan.sim.mj import free_joints, is_hinge, is_slide, subtree
 
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
 TWIST_STEPS = 45  # frames a knob's twist may take
@@ -41,7 +41,7 @@ def _goal_q(w: World, unit: str, joint: int, test: str, clip: bool = True) -> fl
     (unclipped: past the range's end too, for a knob that slips in the fingers as it is twisted)."""
     threshold = w.replay.thresholds(unit)[test]
     low, high = w.model.jnt_range[joint]
-    past = PAST if w.model.jnt_type[joint] == 2 else PAST_ANGLE  # slide (m) or hinge (rad)
+    past = PAST if is_slide(w.model, joint) else PAST_ANGLE  # metres or radians
     beyond = -past if threshold.op.startswith("<") else past
     if not clip:
         return float(threshold.value + beyond)
@@ -216,7 +216,7 @@ def _riding(w: World, part: set[int]) -> set[int]:
     """The free bodies resting on ``part`` (a bowl in a drawer): they move with it, so a hand
     pushing the part on is not in their way."""
     m, d = w.model, w.data
-    free = {int(m.jnt_bodyid[j]) for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE}
+    free = {int(m.jnt_bodyid[j]) for j in free_joints(m)}
     out: set[int] = set()
     for c in d.contact[: d.ncon]:
         a, b = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
@@ -306,13 +306,13 @@ def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
 
 def open_unit(w: World, unit: str, *_: str) -> Iterator[Action]:
     """Open a drawer (or a hinged door)."""
-    hinged = w.model.jnt_type[w.joint(unit)] == 3
+    hinged = is_hinge(w.model, w.joint(unit))
     yield from (_swing if hinged else _slide)(w, unit, True)
 
 
 def close_unit(w: World, unit: str, *_: str) -> Iterator[Action]:
     """Close a drawer (or a hinged door)."""
-    hinged = w.model.jnt_type[w.joint(unit)] == 3
+    hinged = is_hinge(w.model, w.joint(unit))
     yield from (_swing if hinged else _slide)(w, unit, False)
 
 

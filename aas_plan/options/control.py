@@ -8,7 +8,7 @@ from collections.abc import Iterator
 import mujoco
 import numpy as np
 
-from aas_plan.sim.replay import ROBOT_PREFIXES
+from aas_plan.sim.mj import ROBOT_PREFIXES, body_names
 
 #: OSC_POSE's default output scale: action 1 = 5 cm of position, 0.5 rad of rotation.
 POS_SCALE = 0.05
@@ -85,11 +85,7 @@ class Arm:
         wrist = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "robot0_joint7")
         self.wrist_qpos = int(model.jnt_qposadr[wrist]) if wrist >= 0 else -1
         self.wrist_range = tuple(model.jnt_range[wrist]) if wrist >= 0 else (-np.inf, np.inf)
-        self.bodies = {
-            b
-            for b in range(model.nbody)
-            if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith(ROBOT_PREFIXES)
-        }
+        self.bodies = {b for b, name in enumerate(body_names(model)) if name.startswith(ROBOT_PREFIXES)}
 
     @property
     def pos(self) -> np.ndarray:

@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
@@ -24,7 +23,8 @@ from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.provenance import write_provenance
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoRecord, write_demo_file
-from aas_plan.sim.libero_env import control_env
+from aas_plan.sim.libero_env import libero_env
+from aas_plan.sim.mj import free_joints
 from aas_plan.sim.proprio import proprio, with_proprio
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
@@ -89,39 +89,6 @@ def init_states(bddl: str | os.PathLike[str]) -> np.ndarray | None:
         return np.asarray(data["states"])
 
 
-def _env(bddl: str, images: bool) -> Any:
-    # no hard reset: LIBERO's reset moves the fixtures in the live model, and the XML saved after
-    # it (`_rollout`) records where; a recompile per reset would cost ~0.5 s and change nothing
-    kwargs: dict[str, Any] = {
-        "use_camera_obs": False,
-        "has_offscreen_renderer": False,
-        "has_renderer": False,
-        "hard_reset": False,
-    }
-    if images:
-        kwargs = {
-            "use_camera_obs": True,
-            "has_offscreen_renderer": True,
-            "has_renderer": False,
-            "camera_names": list(CAMERAS),
-            "camera_heights": 128,
-            "camera_widths": 128,
-            "hard_reset": False,
-        }
-    env = control_env(bddl, **kwargs)
-    quiet_observables(env, keep=[f"{camera}_image" for camera in CAMERAS] if images else [])
-    return env
-
-
-def quiet_observables(env: Any, keep: Sequence[str] = ()) -> None:
-    """Turn off robosuite's observables but ``keep``: it updates each of them on every one of a
-    step's 25 physics substeps (~8 % of a step), and generation reads none of them but the camera
-    images (the low-dim datasets come from the states, `proprio`). The physics is the same."""
-    for name in env.env.observation_names:
-        if name not in keep:
-            env.env.modify_observable(name, "enabled", False)
-
-
 #: ``disturb(world, frame)``, called after each step: change the live scene (a robustness study
 #: knocking a held object away, say); `execute` then sees what happened and recovers.
 Disturb = Callable[[World, int], None]
@@ -173,7 +140,7 @@ def rollouts(
             label = f"sampled:{seed + i}" if states is None else f"libero:{(seed + i) % len(states)}"
             try:
                 rebuild = env is None  # a new env's model is not yet one compiled from saved XML
-                env = env or _env(path, images)
+                env = env or libero_env(path, cameras=list(CAMERAS) if images else (), observables=False)
                 yield _rollout(
                     env, scene, plan, i, seed + i, states, label, images, max_recoveries, disturb, rebuild
                 )
@@ -190,9 +157,7 @@ def rollouts(
 def _settle(env: Any) -> None:
     """Zero actions until the objects have landed (see `SETTLE_STEPS`)."""
     model, data = env.sim.model._model, env.sim.data._data
-    free = [
-        int(model.jnt_dofadr[j]) for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE
-    ]
+    free = [int(model.jnt_dofadr[j]) for j in free_joints(model)]
     linear = np.array([a + k for a in free for k in range(3)], dtype=int)
     for step in range(SETTLE_MAX):
         env.step(np.zeros(7))

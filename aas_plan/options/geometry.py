@@ -12,6 +12,8 @@ import mujoco
 import numpy as np
 from scipy.ndimage import maximum_filter
 
+from aas_plan.sim.mj import COLLIDING
+
 #: The Panda hand around its grip site (measured on robosuite's collision geoms), in metres.
 HALF_OPEN = 0.04  # each finger's inner face from the centre, fully open
 FINGER_DEPTH = 0.026  # a finger's extent along the closing direction
@@ -25,22 +27,10 @@ CLEARANCE = 0.006  # kept between a finger and anything it must pass
 PER_YAW = 3  # grasp candidates kept per yaw
 SQUARE = 0.02  # score per radian a pinch closes off square to an elongated object's sides
 SPREAD = 0.015  # at least this far apart (m)
-_GROUP0 = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)
-
-
-def subtree(model: mujoco.MjModel, root: int) -> set[int]:
-    """Body ``root`` and every body below it."""
-    out = {root}
-    for b in range(root + 1, model.nbody):
-        if model.body_parentid[b] in out:
-            out.add(b)
-    return out
-
-
-def collision_geoms(model: mujoco.MjModel, bodies: Collection[int]) -> np.ndarray:
-    """The group-0 (colliding) geoms attached to ``bodies``."""
-    mask = np.isin(model.geom_bodyid, list(bodies)) & (model.geom_group == 0)
-    return np.flatnonzero(mask)
+#: The geom groups `mujoco.mj_ray` sees: the colliding one only.
+_RAY_GROUPS = np.array([g == COLLIDING for g in range(mujoco.mjNGROUP)], dtype=np.uint8)
+#: A group no ray sees, where `rays` puts the geoms it ignores for a while.
+_UNSEEN = mujoco.mjNGROUP - 1
 
 
 def geom_points(model: mujoco.MjModel, data: mujoco.MjData, geoms: Collection[int]) -> np.ndarray:
@@ -102,7 +92,7 @@ def _cast(
     hit = np.zeros(1, dtype=np.int32)
     way = np.asarray(direction, dtype=float)
     for k, start in enumerate(np.asarray(starts, dtype=float)):
-        dist[k] = mujoco.mj_ray(model, data, start, way, _GROUP0, 1, -1, hit)
+        dist[k] = mujoco.mj_ray(model, data, start, way, _RAY_GROUPS, 1, -1, hit)
         geom[k] = int(hit[0])
     return dist, geom
 
@@ -182,12 +172,12 @@ def _within(model: mujoco.MjModel, data: mujoco.MjData, geom: int, point: np.nda
 
 @contextmanager
 def rays(model: mujoco.MjModel, ignore: Collection[int]) -> Iterator[None]:
-    """For a while, let `mujoco.mj_ray` (group 0 only) see every colliding geom — it skips
+    """For a while, let `mujoco.mj_ray` (the colliding group only) see every colliding geom — it skips
     transparent ones, and collision geoms often are — but those on bodies in ``ignore``."""
     alpha = model.geom_rgba[:, 3].copy()
     group = model.geom_group.copy()
     model.geom_rgba[:, 3] = 1.0
-    model.geom_group[np.isin(model.geom_bodyid, [int(b) for b in ignore])] = 5
+    model.geom_group[np.isin(model.geom_bodyid, [int(b) for b in ignore])] = _UNSEEN
     try:
         yield
     finally:
@@ -221,7 +211,7 @@ def bite(
             reached = []
             for side in (1.0, -1.0):
                 start = level + side * closing * half_open
-                dist = mujoco.mj_ray(model, data, start, -side * closing, _GROUP0, 1, -1, hit)
+                dist = mujoco.mj_ray(model, data, start, -side * closing, _RAY_GROUPS, 1, -1, hit)
                 if dist < 0 or dist > 2 * half_open or int(hit[0]) not in owned:
                     return 0.0
                 reached.append(dist)

@@ -14,6 +14,7 @@ import itertools
 from collections.abc import Generator, Iterator
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt
 
 from aas_plan.options.control import CLOSE, Action, move, nearest_yaw, rise_to
 from aas_plan.options.geometry import HAND_ABOVE_SITE, HAND_HALF_LENGTH, TIP_BELOW_SITE, HeightMap, height_map
@@ -34,15 +35,14 @@ MAP_STEP = 0.01
 
 
 def _obstacle_distance(hmap: HeightMap, above: float) -> np.ndarray:
-    """(nx, ny): each cell's distance to the nearest cell higher than ``above`` (inf if none)."""
-    cells = np.stack(np.meshgrid(hmap.x, hmap.y, indexing="ij"), -1).reshape(-1, 2)
-    blocked = cells[hmap.height.reshape(-1) > above]
-    if not len(blocked):
+    """(nx, ny): each cell's distance (m) to the nearest cell higher than ``above`` (inf if none),
+    by scipy's exact Euclidean distance transform on the map's grid."""
+    blocked = hmap.height > above
+    if not blocked.any():
         return np.full(hmap.height.shape, np.inf)
-    near = np.full(len(cells), np.inf)
-    for chunk in np.array_split(blocked, max(1, len(blocked) // 256)):
-        near = np.minimum(near, np.linalg.norm(cells[:, None] - chunk[None], axis=2).min(1))
-    return near.reshape(hmap.height.shape)
+    step = [float(a[1] - a[0]) if len(a) > 1 else 1.0 for a in (hmap.x, hmap.y)]
+    distance: np.ndarray = distance_transform_edt(~blocked, sampling=step)
+    return distance
 
 
 def _samples(a: np.ndarray, b: np.ndarray) -> int:

@@ -14,10 +14,11 @@ from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import Fact
 from aas_plan.options.control import Arm
-from aas_plan.options.geometry import Grasp, collision_geoms, geom_points, height_map, subtree
+from aas_plan.options.geometry import Grasp, geom_points, height_map
 from aas_plan.options.reach import Probe
 from aas_plan.sim.facts import SchemaFacts, observable_facts
-from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
+from aas_plan.sim.mj import COLLIDING, collision_geoms, hand_geoms, subtree
+from aas_plan.sim.replay import Replay, hand_clear
 
 
 class World:
@@ -128,7 +129,7 @@ class World:
         for i in range(data.ncon):
             g1, g2 = int(data.contact.geom1[i]), int(data.contact.geom2[i])
             for a, b in ((g1, g2), (g2, g1)):
-                if robot[b] or b in mine or m.geom_group[b] != 0:
+                if robot[b] or b in mine or m.geom_group[b] != COLLIDING:
                     continue
                 if a in mine or a in hand:
                     return True

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Sequence
 from typing import Any
 
 
@@ -21,6 +22,41 @@ def control_env(bddl: str | os.PathLike[str], **kwargs: Any) -> Any:
     finally:
         noisy.disabled = was
     return ControlEnv(bddl_file_name=os.fspath(bddl), **kwargs)
+
+
+def libero_env(
+    bddl: str | os.PathLike[str],
+    *,
+    cameras: Sequence[str] = (),
+    size: int = 128,
+    observables: bool = True,
+) -> Any:
+    """A LIBERO env for a task, built the one way this package builds them: rendering only the
+    ``cameras`` asked for (``size`` pixels square), no hard reset (LIBERO's reset moves the
+    fixtures in the live model, and the XML saved after it records where; a recompile per reset
+    would cost ~0.5 s and change nothing), and with ``observables=False`` robosuite's
+    observables off but the cameras' images (`quiet_observables`)."""
+    kwargs: dict[str, Any] = {
+        "use_camera_obs": bool(cameras),
+        "has_offscreen_renderer": bool(cameras),
+        "has_renderer": False,
+        "hard_reset": False,
+    }
+    if cameras:
+        kwargs.update(camera_names=list(cameras), camera_heights=size, camera_widths=size)
+    env = control_env(bddl, **kwargs)
+    if not observables:
+        quiet_observables(env, keep=[f"{camera}_image" for camera in cameras])
+    return env
+
+
+def quiet_observables(env: Any, keep: Sequence[str] = ()) -> None:
+    """Turn off robosuite's observables but ``keep``: it updates each of them on every one of a
+    step's 25 physics substeps (~8 % of a step), and generation reads none of them but the camera
+    images (the low-dim datasets come from the states, `proprio`). The physics is the same."""
+    for name in env.env.observation_names:
+        if name not in keep:
+            env.env.modify_observable(name, "enabled", False)
 
 
 def recording_env(bddl: str | os.PathLike[str], seed: int = 0) -> tuple[Any, str]:

@@ -20,6 +20,14 @@ import numpy as np
 from aas_plan.bddl.model import Scene
 from aas_plan.schema.catalog import Catalog, Threshold, load_catalog
 from aas_plan.sim.assets import SimError, compile_model
+from aas_plan.sim.mj import (
+    COLLIDING,
+    ROBOT_PREFIXES,
+    collision_geoms,
+    geoms_of_bodies_named,
+    joints_of,
+    subtree,
+)
 
 if TYPE_CHECKING:
     from aas_plan.sim.demos import Demo
@@ -35,8 +43,6 @@ ON_XY_RADIUS = 0.03
 ON_Z_BELOW = 0.005
 ON_Z_ABOVE = 0.10
 UP_HEIGHT = 1.0
-#: Bodies of the robot (robosuite's names).
-ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
 PREDICATES = ("in", "on", "up", "open", "close", "turnon", "turnoff", "grasped", "handempty")
 _MIN_VECTOR_JOINT_ATOMS = 4
 
@@ -84,26 +90,11 @@ class TruthTable:
         }
 
 
-def hand_geoms(model: mujoco.MjModel, prefix: str = "gripper0_") -> np.ndarray:
-    """Whether each geom belongs to the gripper (robosuite's ``gripper0_`` bodies)."""
-    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
-    return np.isin(model.geom_bodyid, [b for b, name in enumerate(names) if name.startswith(prefix)])
-
-
 def hand_clear(data: mujoco.MjData, hand: np.ndarray) -> bool:
     """Nothing but the gripper itself touches the gripper (``hand``: `hand_geoms`; the contacts
     as last computed): an option that lets go has ended only so."""
     g1, g2 = data.contact.geom1[: data.ncon], data.contact.geom2[: data.ncon]
     return not bool(np.any(hand[g1] != hand[g2]))
-
-
-def _descendants(model: mujoco.MjModel, root: int) -> set[int]:
-    parents = model.body_parentid
-    inside = {root}
-    for body in range(root + 1, model.nbody):  # MuJoCo numbers children after their parents
-        if parents[body] in inside:
-            inside.add(body)
-    return inside
 
 
 class Replay:
@@ -125,11 +116,9 @@ class Replay:
             if category in catalog.workspaces:
                 continue  # LIBERO does not instantiate the table or floor
             body = self._id(mujoco.mjtObj.mjOBJ_BODY, f"{name}_main", "body")
-            bodies = _descendants(model, body)
-            geoms = frozenset(
-                g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies and model.geom_group[g] == 0
-            )
-            joints = tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] in bodies)
+            bodies = subtree(model, body)
+            geoms = frozenset(int(g) for g in collision_geoms(model, bodies))
+            joints = joints_of(model, bodies)
             cat = catalog.objects.get(category) or catalog.fixtures.get(category)
             index = len(self._ents)
             self._ents.append(
@@ -137,14 +126,8 @@ class Replay:
             )
             self._entities[name] = index
             geom_owner[list(geoms)] = index
-        robot = np.array(
-            [
-                (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(b)) or "").startswith(ROBOT_PREFIXES)
-                for b in model.geom_bodyid
-            ],
-            dtype=bool,
-        )
-        self._arena = (geom_owner < 0) & ~robot & (model.geom_group == 0)
+        robot = geoms_of_bodies_named(model, ROBOT_PREFIXES)
+        self._arena = (geom_owner < 0) & ~robot & (model.geom_group == COLLIDING)
         geom_owner[geom_owner < 0] = len(self._ents)  # the "not an entity" slot of the contact tables
         self._geom_owner = geom_owner
         self._finger = np.zeros(model.ngeom, dtype=np.int8)
@@ -157,7 +140,7 @@ class Replay:
                 continue  # LIBERO drops a region whose target is not declared
             site = self._id(mujoco.mjtObj.mjOBJ_SITE, key, "site")
             parent = self._entities.get(region.target)
-            joints = tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] == model.site_bodyid[site])
+            joints = joints_of(model, {int(model.site_bodyid[site])})
             thresholds = self._ents[parent].thresholds if parent is not None else {}
             self._regions[key] = _Region(key, site, parent, joints, thresholds)
         self._contacts: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None

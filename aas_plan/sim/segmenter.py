@@ -43,7 +43,8 @@ from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.facts import SchemaFacts
-from aas_plan.sim.replay import Replay, hand_clear, hand_geoms
+from aas_plan.sim.mj import hand_geoms
+from aas_plan.sim.replay import Replay, hand_clear
 
 GRIP_SITE = "gripper0_grip_site"
 MOVING = 1e-3  # m per frame at pace 1: the grip site moves faster than this

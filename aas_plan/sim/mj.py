@@ -1,0 +1,69 @@
+"""Small MuJoCo helpers that the predicates and the options share: bodies below a body, their
+colliding geoms, geoms of bodies named by prefix, joints by MuJoCo's own joint types."""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+
+import mujoco
+import numpy as np
+
+#: The geom group that collides in LIBERO's models (robosuite puts visual geoms in group 1).
+COLLIDING = 0
+#: Bodies of the robot (robosuite's names): the arm, the gripper and the mount.
+ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
+#: The gripper's bodies.
+HAND_PREFIX = "gripper0_"
+
+
+def subtree(model: mujoco.MjModel, root: int) -> set[int]:
+    """Body ``root`` and every body below it (MuJoCo numbers children after their parents)."""
+    out = {root}
+    for body in range(root + 1, model.nbody):
+        if model.body_parentid[body] in out:
+            out.add(body)
+    return out
+
+
+def collision_geoms(model: mujoco.MjModel, bodies: Collection[int]) -> np.ndarray:
+    """The colliding (group `COLLIDING`) geoms attached to ``bodies``, in index order."""
+    mask = np.isin(model.geom_bodyid, list(bodies)) & (model.geom_group == COLLIDING)
+    return np.flatnonzero(mask)
+
+
+def body_names(model: mujoco.MjModel) -> list[str]:
+    """Every body's name by index ("" for an unnamed one)."""
+    return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
+
+
+def geoms_of_bodies_named(model: mujoco.MjModel, prefixes: str | Sequence[str]) -> np.ndarray:
+    """Whether each geom belongs to a body whose name starts with one of ``prefixes``."""
+    starts = (prefixes,) if isinstance(prefixes, str) else tuple(prefixes)
+    names = body_names(model)
+    return np.array([names[b].startswith(starts) for b in model.geom_bodyid], dtype=bool)
+
+
+def joints_of(model: mujoco.MjModel, bodies: Collection[int]) -> tuple[int, ...]:
+    """The joints of ``bodies``, in document order."""
+    inside = set(bodies)
+    return tuple(j for j in range(model.njnt) if model.jnt_bodyid[j] in inside)
+
+
+def is_slide(model: mujoco.MjModel, joint: int) -> bool:
+    """Whether ``joint`` slides (a drawer: metres) rather than turns."""
+    return bool(model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_SLIDE)
+
+
+def is_hinge(model: mujoco.MjModel, joint: int) -> bool:
+    """Whether ``joint`` is a hinge (a door or a knob: radians)."""
+    return bool(model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_HINGE)
+
+
+def free_joints(model: mujoco.MjModel) -> list[int]:
+    """The free joints (a loose object's six degrees of freedom), in document order."""
+    return [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+
+
+def hand_geoms(model: mujoco.MjModel) -> np.ndarray:
+    """Whether each geom belongs to the gripper."""
+    return geoms_of_bodies_named(model, HAND_PREFIX)
