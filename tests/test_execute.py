@@ -21,7 +21,7 @@ from aas_plan.sim import DemoFile
 from aas_plan.sim.verify import verify
 
 ROOT = Path(__file__).resolve().parents[1]
-STATIC = {p.name for p in LIBERO_SCHEMA.predicates if p.static}
+STATIC = LIBERO_SCHEMA.static
 
 
 def _scene(path: Path) -> Scene:

@@ -93,3 +93,58 @@ def test_schema_refuses_inconsistent_operators() -> None:
         Duration(min_frames=5, max_frames=2)
     with pytest.raises(KeyError, match="unknown operator 'push'"):
         _schema(_op()).operator("push")
+
+
+def test_every_libero_predicate_has_one_reading_in_the_schema() -> None:
+    """The registry: each BDDL predicate a goal may use reads as one schema predicate, and each
+    predicate the simulator decides names one of the replay's tests."""
+    from aas_plan.bddl import PREDICATE_ARITY
+    from aas_plan.schema.model import Reading
+    from aas_plan.sim.replay import TESTS
+
+    reading = LIBERO_SCHEMA.from_libero()
+    assert set(reading) == set(PREDICATE_ARITY)
+    for word, name in reading.items():
+        assert LIBERO_SCHEMA.predicate(name).arity == PREDICATE_ARITY[word]
+    for pred in LIBERO_SCHEMA.predicates:
+        if pred.reading is Reading.SIM:
+            assert pred.sim in TESTS and TESTS[pred.sim] == pred.arity, pred.name
+        assert pred.static == (pred.reading is Reading.STATIC)
+    closed = {p.name for p in LIBERO_SCHEMA.predicates if p.closed_world}
+    assert closed == {"closed", "turned_off"}
+    assert LIBERO_SCHEMA.lets_go(LIBERO_SCHEMA.operator("place_in"))
+    assert not LIBERO_SCHEMA.lets_go(LIBERO_SCHEMA.operator("pick"))
+
+
+def test_the_registry_refuses_a_predicate_it_cannot_decide() -> None:
+    from aas_plan.schema.model import Reading
+
+    x = (Param(name="?x", type="thing"),)
+    assert Predicate(name="p", params=x).reading is None  # planning only: the sim cannot decide it
+    assert Predicate(name="p", params=x, sim="open").reading is Reading.SIM
+    assert Predicate(name="p", params=x, static=True).reading is Reading.STATIC
+    with pytest.raises(ValidationError, match="names none"):
+        Predicate(name="p", params=x, reading=Reading.SIM)
+    with pytest.raises(ValidationError, match="evaluator"):
+        Predicate(name="p", params=x, reading=Reading.CUSTOM)
+    with pytest.raises(ValidationError, match="static=True"):
+        Predicate(name="p", params=x, reading=Reading.STATIC)
+    with pytest.raises(ValidationError, match="complement"):
+        Predicate(name="p", params=x, sim="open", closed_world=True)
+
+    def schema(*preds: Predicate, holding: str = "h") -> Schema:
+        hand = Predicate(name="h", params=x, sim="grasped")
+        return Schema(
+            name="s", types={"thing": None}, predicates=(hand, *preds), operators=(), holding=holding
+        )
+
+    with pytest.raises(ValidationError, match="name it back"):
+        schema(Predicate(name="a", params=x, sim="open", complement="h"))
+    with pytest.raises(ValidationError, match="reads as both"):
+        schema(
+            Predicate(name="a", params=x, sim="open", libero=("open",)),
+            Predicate(name="b", params=x, sim="close", libero=("open",)),
+        )
+    with pytest.raises(ValidationError, match="holding"):
+        schema(holding="held")
+    assert schema().from_libero() == {}

@@ -14,12 +14,12 @@ from aas_plan.schema.model import Schema
 
 def to_pddl(scene: Scene, schema: Schema = LIBERO_SCHEMA) -> tuple[str, str]:
     """``(domain_text, problem_text)``: typed STRIPS PDDL that pyperplan and UP read."""
-    return domain_text(schema), problem_text(scene_problem(scene), schema.name)
+    return domain_text(schema), problem_text(scene_problem(scene, schema=schema), schema.name)
 
 
 def to_up(scene: Scene, schema: Schema = LIBERO_SCHEMA) -> Any:
     """The scene as a ``unified_planning.model.Problem`` (the same one UP reads from `to_pddl`)."""
-    return up_problem(schema, scene_problem(scene))
+    return up_problem(schema, scene_problem(scene, schema=schema))
 
 
 __all__ = ["Problem", "SceneError", "domain_text", "problem_text", "scene_problem", "to_pddl", "to_up"]

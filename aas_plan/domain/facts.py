@@ -15,17 +15,8 @@ from aas_plan.bddl.nodes import Atom
 from aas_plan.domain.literals import Fact
 from aas_plan.errors import AASError
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
-
-#: How a LIBERO goal or init atom reads in the schema's predicates.
-LIBERO_TO_SCHEMA = {
-    "on": "on",
-    "in": "in",
-    "open": "opened",
-    "close": "closed",
-    "turnon": "turned_on",
-    "turnoff": "turned_off",
-    "up": "grasped",
-}
+from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.model import Schema
 
 
 @dataclass(frozen=True)
@@ -102,16 +93,17 @@ def _live_regions(scene: Scene) -> list[str]:
     return [k for k, r in scene.regions.items() if r.target in declared]
 
 
-def scene_problem(scene: Scene, catalog: Catalog | None = None) -> Problem:
-    """Ground a scene into the schema's terms (raises `SceneError` for unknown categories)."""
+def scene_problem(scene: Scene, catalog: Catalog | None = None, schema: Schema = LIBERO_SCHEMA) -> Problem:
+    """Ground a scene into the schema's terms, its goal atoms read as `Schema.from_libero` says
+    (raises `SceneError` for unknown categories, or a goal predicate the schema does not read)."""
     catalog = catalog or load_catalog()
     try:
-        return _build(scene, catalog)
+        return _build(scene, catalog, schema.from_libero())
     except KeyError as err:
         raise SceneError(f"{scene.source or scene.problem}: {err.args[0]}") from None
 
 
-def _build(scene: Scene, catalog: Catalog) -> Problem:
+def _build(scene: Scene, catalog: Catalog, goal_reading: dict[str, str]) -> Problem:
     objects: dict[str, str] = {}
     facts: set[Fact] = {("hand_empty",)}
     openable: dict[str, str] = {}  # unit -> the container its door gives access to
@@ -173,7 +165,9 @@ def _build(scene: Scene, catalog: Catalog) -> Problem:
 
     goal_sources = []
     for atom in scene.goal_atoms():
-        fact = (LIBERO_TO_SCHEMA[atom.predicate], *atom.args)
+        if atom.predicate not in goal_reading:
+            raise KeyError(f"the goal's {atom} means nothing in the schema (it reads {sorted(goal_reading)})")
+        fact = (goal_reading[atom.predicate], *atom.args)
         goal_sources.append((fact, atom))
     return Problem(
         name=scene.problem,

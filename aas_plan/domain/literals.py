@@ -57,7 +57,7 @@ def apply(op: Operator, args: Sequence[str], state: frozenset[Fact]) -> frozense
     return (state - {ground(x) for x in op.delete}) | {ground(x) for x in op.add}
 
 
-def bind(op: Operator, args: Sequence[str], init: frozenset[Fact], static: set[str]) -> Binding:
+def bind(op: Operator, args: Sequence[str], init: frozenset[Fact], static: frozenset[str]) -> Binding:
     """Visible arguments plus implied ones, found from the static facts (predicates in
     ``static``) of the initial state ``init``."""
     binding = dict(zip((p.name for p in op.visible_params), args, strict=True))

@@ -88,4 +88,4 @@ def hddl_problem_text(domain: HTNDomain, problem: Problem) -> str:
 
 def to_hddl(scene: Scene, domain: HTNDomain = LIBERO_HTN) -> tuple[str, str]:
     """``(domain_text, problem_text)`` in HDDL, from the same schema and methods as the HTN."""
-    return hddl_domain_text(domain), hddl_problem_text(domain, scene_problem(scene))
+    return hddl_domain_text(domain), hddl_problem_text(domain, scene_problem(scene, schema=domain.schema))

@@ -12,17 +12,16 @@ what happened.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from aas_plan.domain.literals import Fact, apply, bind, fact_text, ground, literal_checks
-from aas_plan.options.policies import POLICIES
+from aas_plan.options.policies import POLICIES, Policy
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan, Step
-from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.model import Operator, Schema
 
 #: ``step(action)`` advances the env by one control step.
@@ -91,9 +90,12 @@ def reaches(schema: Schema, state: frozenset[Fact], steps: Sequence[Step], goal:
 class _Runner:
     """One episode's bookkeeping: record a frame, run one option."""
 
-    def __init__(self, w: World, step_env: StepFn, schema: Schema, episode: Episode) -> None:
+    def __init__(
+        self, w: World, step_env: StepFn, schema: Schema, episode: Episode, policies: Mapping[str, Policy]
+    ) -> None:
         self.w, self.step_env, self.schema, self.episode = w, step_env, schema, episode
-        self.static = {p.name for p in schema.predicates if p.static}
+        self.policies = policies
+        self.static = schema.static
 
     def act(self, action: np.ndarray) -> None:
         self.episode.states.append(self.w.state())
@@ -145,13 +147,13 @@ class _Runner:
         its preconditions."""
         w, op = self.w, self.schema.operator(step.op)
         checks = self.effects(step)
-        lets_go = op.lets_go  # all but pick end empty-handed
+        lets_go = self.schema.lets_go(op)  # all but pick end empty-handed
         start = self.frames()
         w.tries[str(step)] += 1
         reason = ""
         done = False
         try:
-            for action in POLICIES[step.op](w, *step.args):
+            for action in self.policies[step.op](w, *step.args):
                 if self.frames() - start >= limit - 1:
                     reason = f"timed out after {limit} frames"
                     break
@@ -183,17 +185,22 @@ def execute(
     w: World,
     step_env: StepFn,
     plan: Plan,
-    schema: Schema = LIBERO_SCHEMA,
     episode: Episode | None = None,
     reserve_last: int = 0,
     max_recoveries: int = MAX_RECOVERIES,
     planner: str = "pyperplan",
+    policies: Mapping[str, Policy] = POLICIES,
 ) -> Episode:
-    """Run ``plan`` with execution monitoring (see the module docstring). Each option may run
-    for its operator's ``max_frames``; the last step of a plan ``reserve_last`` fewer, leaving
-    room for frames the caller appends."""
+    """Run ``plan`` with execution monitoring (see the module docstring), each step by the
+    policy of its operator in ``policies``, over the world's schema (`World.schema`). Each option
+    may run for its operator's ``max_frames``; the last step of a plan ``reserve_last`` fewer,
+    leaving room for frames the caller appends."""
+    missing = sorted({s.op for s in plan.steps} - set(policies))
+    if missing:
+        raise KeyError(f"no policy for {', '.join(missing)}; policies are given for {sorted(policies)}")
+    schema = w.schema
     episode = episode or Episode()
-    runner = _Runner(w, step_env, schema, episode)
+    runner = _Runner(w, step_env, schema, episode, policies)
     remaining = list(plan.steps)
     here = w.problem.at_state(w.observe(), runner.static)
     if not reaches(schema, here.init, remaining, w.problem.goal):

@@ -16,6 +16,7 @@ from aas_plan.domain.facts import Problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.errors import AASError
+from aas_plan.htn.libero import LIBERO_HTN
 from aas_plan.planning.diagnose import reachable_problem
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
@@ -109,9 +110,14 @@ def plan(
     if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
         raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
     if planner == "htn":  # one HTN path: the plan is the decomposition tree's
+        if schema != LIBERO_HTN.schema:
+            raise PlannerError(
+                f"the HTN methods are the {LIBERO_HTN.schema.name} schema's; for the {schema.name} schema"
+                " decompose with its own methods: aas_plan.decompose(source, domain=HTNDomain(...))"
+            )
         tree = decompose(source)
         return tree if isinstance(tree, NoPlan) else tree.plan
-    problem = reachable_problem(source, planner)
+    problem = reachable_problem(source, planner, schema)
     if isinstance(problem, NoPlan):
         return problem
     task = problem.task

@@ -59,7 +59,7 @@ class TaskTree:
 def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
     """Decompose the goal of a scene (or of a `Problem`) into the schema's atomic steps; the flat
     plan is UP-validated."""
-    problem = reachable_problem(source, "htn")
+    problem = reachable_problem(source, "htn", domain.schema)
     if isinstance(problem, NoPlan):
         return problem
     task = problem.task

@@ -10,13 +10,19 @@ domain is positive STRIPS, which pyperplan accepts.
 
 from __future__ import annotations
 
-from aas_plan.schema.model import Duration, Operator, Predicate, Schema
+from typing import Any
+
+from aas_plan.schema.model import Duration, Operator, Predicate, Reading, Schema
 from aas_plan.schema.notation import lits as _lits
 from aas_plan.schema.notation import params as _params
 
 
-def _pred(name: str, *params: str, static: bool = False, doc: str = "") -> Predicate:
-    return Predicate(name=name, params=_params(*params), static=static, doc=doc)
+def _pred(name: str, *params: str, doc: str, **how: Any) -> Predicate:
+    return Predicate(name=name, params=_params(*params), doc=doc, **how)
+
+
+def _static(name: str, *params: str, doc: str) -> Predicate:
+    return _pred(name, *params, doc=doc, static=True)
 
 
 TYPES: dict[str, str | None] = {
@@ -26,25 +32,76 @@ TYPES: dict[str, str | None] = {
     "region": "thing",
 }
 
+#: Each predicate with how the simulator decides it: ``sim`` names the replay's test (LIBERO's
+#: formula, `aas_plan.sim.replay`), ``libero`` the BDDL goal predicates that mean it.
 PREDICATES = (
-    _pred("on", "?x:thing", "?y:thing", doc="LIBERO On: ?x rests on object, fixture or region ?y"),
-    _pred("in", "?x:thing", "?r:thing", doc="LIBERO In: ?x is inside region ?r"),
-    _pred("at", "?x:movable", "?l:thing", doc="?x is on or in ?l (where a pick takes it from)"),
-    _pred("grasped", "?x:movable", doc="the hand holds ?x"),
-    _pred("hand_empty", doc="the hand holds nothing"),
-    _pred("clear", "?x:thing", doc="nothing is stacked on ?x"),
-    _pred("accessible", "?l:thing", doc="the hand can reach into ?l (no closed door in front)"),
-    _pred("opened", "?u:thing", doc="LIBERO Open of an articulated unit"),
-    _pred("closed", "?u:thing", doc="LIBERO Close of an articulated unit"),
-    _pred("turned_on", "?u:thing", doc="LIBERO TurnOn of a switchable fixture"),
-    _pred("turned_off", "?u:thing", doc="LIBERO TurnOff of a switchable fixture"),
-    _pred("support", "?l:thing", static=True, doc="things can be placed on ?l"),
-    _pred("container", "?r:region", static=True, doc="things can be placed in ?r"),
-    _pred("openable", "?u:thing", static=True, doc="?u opens and closes (a drawer, a microwave)"),
-    _pred("door_of", "?u:thing", "?c:thing", static=True, doc="opening ?u gives access to ?c"),
-    _pred("switchable", "?u:thing", static=True, doc="?u turns on and off (a stove)"),
-    _pred("slides", "?o:movable", static=True, doc="?o is too flat to pinch: it is pushed (a plate)"),
-    _pred("zone", "?r:region", static=True, doc="?r is an area of the table or floor itself"),
+    _pred(
+        "on",
+        "?x:thing",
+        "?y:thing",
+        sim="on",
+        libero=("on",),
+        doc="LIBERO On: ?x rests on object, fixture or region ?y",
+    ),
+    _pred("in", "?x:thing", "?r:thing", sim="in", libero=("in",), doc="LIBERO In: ?x is inside region ?r"),
+    _pred(
+        "at",
+        "?x:movable",
+        "?l:thing",
+        reading=Reading.AT,
+        doc="?x is on or in ?l (where a pick takes it from)",
+    ),
+    # LIBERO's Up (lifted above 1 m) is only ever reached holding the thing: the schema reads it so
+    _pred("grasped", "?x:movable", sim="grasped", libero=("up",), doc="the hand holds ?x"),
+    _pred("hand_empty", sim="handempty", doc="the hand holds nothing"),
+    _pred("clear", "?x:thing", reading=Reading.CLEAR, doc="nothing is stacked on ?x"),
+    _pred(
+        "accessible",
+        "?l:thing",
+        reading=Reading.ACCESSIBLE,
+        doc="the hand can reach into ?l (no closed door in front)",
+    ),
+    _pred(
+        "opened",
+        "?u:thing",
+        sim="open",
+        libero=("open",),
+        complement="closed",
+        doc="LIBERO Open of an articulated unit",
+    ),
+    _pred(
+        "closed",
+        "?u:thing",
+        sim="close",
+        libero=("close",),
+        complement="opened",
+        closed_world=True,
+        doc="LIBERO Close of an articulated unit",
+    ),
+    _pred(
+        "turned_on",
+        "?u:thing",
+        sim="turnon",
+        libero=("turnon",),
+        complement="turned_off",
+        doc="LIBERO TurnOn of a switchable fixture",
+    ),
+    _pred(
+        "turned_off",
+        "?u:thing",
+        sim="turnoff",
+        libero=("turnoff",),
+        complement="turned_on",
+        closed_world=True,
+        doc="LIBERO TurnOff of a switchable fixture",
+    ),
+    _static("support", "?l:thing", doc="things can be placed on ?l"),
+    _static("container", "?r:region", doc="things can be placed in ?r"),
+    _static("openable", "?u:thing", doc="?u opens and closes (a drawer, a microwave)"),
+    _static("door_of", "?u:thing", "?c:thing", doc="opening ?u gives access to ?c"),
+    _static("switchable", "?u:thing", doc="?u turns on and off (a stove)"),
+    _static("slides", "?o:movable", doc="?o is too flat to pinch: it is pushed (a plate)"),
+    _static("zone", "?r:region", doc="?r is an area of the table or floor itself"),
 )
 
 OPERATORS = (
@@ -130,4 +187,6 @@ OPERATORS = (
     ),
 )
 
-LIBERO_SCHEMA = Schema(name="libero", types=TYPES, predicates=PREDICATES, operators=OPERATORS)
+LIBERO_SCHEMA = Schema(
+    name="libero", types=TYPES, predicates=PREDICATES, operators=OPERATORS, holding="grasped"
+)

@@ -3,6 +3,8 @@ duration bounds and language templates. Everything else (PDDL, UP, plans) is der
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from enum import Enum
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -36,13 +38,79 @@ class Lit(_Frozen):
         return atom if self.positive else f"¬{atom}"
 
 
+class Reading(str, Enum):
+    """How the simulator decides a predicate on a replayed state (`aas_plan.sim.facts`)."""
+
+    #: One of the simulator's tests, named by the predicate's ``sim`` (LIBERO's own formula).
+    SIM = "sim"
+    #: ``at(x, l)``: x is on l or in it (where a pick takes it from).
+    AT = "at"
+    #: ``clear(x)``: no movable thing is on x.
+    CLEAR = "clear"
+    #: ``accessible(l)``: the door in front of l is open (true without a door).
+    ACCESSIBLE = "accessible"
+    #: A scene capability, read from the scene and never checked on a state.
+    STATIC = "static"
+    #: The predicate's own ``evaluator``.
+    CUSTOM = "custom"
+
+
+#: ``evaluator(facts, *args) -> bool``: a `CUSTOM` predicate's test on the current replayed state;
+#: ``facts`` is `aas_plan.sim.facts.SchemaFacts` (its ``replay`` has poses, contacts, joints).
+Evaluator = Callable[..., bool]
+
+
 class Predicate(_Frozen):
-    """A predicate of the planning domain; ``static`` ones never change (scene capabilities)."""
+    """A predicate of the planning domain, and the one place that says how it is decided:
+    ``static`` ones never change (scene capabilities); the others are read off the simulator as
+    ``reading`` says (implied by ``static``, ``sim`` or ``evaluator``; with none of them the
+    simulator cannot decide the predicate, which only planning then uses). ``libero`` names the
+    LIBERO (BDDL) predicates whose atoms, in a task's goal, mean this one. ``complement`` is the
+    predicate of the opposite state (opened/closed); a ``closed_world`` one is, as a
+    precondition, "not its complement" (the state a scene starts in when its file says nothing,
+    which LIBERO's test of it need not grant)."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
     params: tuple[Param, ...] = ()
     static: bool = False
     doc: str = ""
+    reading: Reading | None = None
+    sim: str | None = None
+    libero: tuple[str, ...] = ()
+    complement: str | None = None
+    closed_world: bool = False
+    evaluator: Evaluator | None = Field(default=None, exclude=True, repr=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _implied_reading(cls, data: Any) -> Any:
+        """Without a ``reading``: static, or the sim's test it names, or its evaluator's; else
+        none (a planning-only predicate, which the simulator cannot decide)."""
+        if isinstance(data, dict) and data.get("reading") is None:
+            if data.get("static"):
+                data = {**data, "reading": Reading.STATIC}
+            elif data.get("sim"):
+                data = {**data, "reading": Reading.SIM}
+            elif data.get("evaluator") is not None:
+                data = {**data, "reading": Reading.CUSTOM}
+        return data
+
+    @model_validator(mode="after")
+    def _decidable(self) -> Predicate:
+        if self.static != (self.reading is Reading.STATIC):
+            raise ValueError(f"predicate {self.name}: static=True goes with reading=STATIC, and only with it")
+        if self.reading is Reading.SIM and not self.sim:
+            raise ValueError(f"predicate {self.name}: read by the simulator's test, but names none (sim=)")
+        if (self.reading is Reading.CUSTOM) != (self.evaluator is not None):
+            raise ValueError(f"predicate {self.name}: an evaluator goes with reading=CUSTOM, only with it")
+        if self.closed_world and not self.complement:
+            raise ValueError(f"predicate {self.name}: closed_world needs its complement")
+        return self
+
+    @property
+    def arity(self) -> int:
+        """How many arguments it takes."""
+        return len(self.params)
 
 
 class Duration(_Frozen):
@@ -82,12 +150,6 @@ class Operator(_Frozen):
         return (*self.add, *(lit.model_copy(update={"positive": False}) for lit in self.delete))
 
     @property
-    def lets_go(self) -> bool:
-        """Whether the option ends empty-handed (it adds no ``grasped``): it has ended only once
-        the hand is clear of everything as well."""
-        return not any(lit.predicate == "grasped" for lit in self.add)
-
-    @property
     def visible_params(self) -> tuple[Param, ...]:
         """The parameters a plan step shows (all but the implied ones)."""
         return tuple(p for p in self.params if not p.implied)
@@ -98,12 +160,15 @@ class Operator(_Frozen):
 
 
 class Schema(_Frozen):
-    """Types (each with its parent, None for a root), predicates and operators of a domain."""
+    """Types (each with its parent, None for a root), predicates and operators of a domain;
+    ``holding`` is the predicate of the object in the hand (an option that adds none of it ends
+    empty-handed, `lets_go`; with none, every option does)."""
 
     name: str
     types: dict[str, str | None]
     predicates: tuple[Predicate, ...]
     operators: tuple[Operator, ...]
+    holding: str | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Schema:
@@ -111,8 +176,21 @@ class Schema(_Frozen):
         for typ, parent in self.types.items():
             if parent is not None and parent not in self.types:
                 raise ValueError(f"type {typ!r} has unknown parent {parent!r}")
+        if len(preds) != len(self.predicates):
+            raise ValueError("two predicates share a name")
+        claimed: dict[str, str] = {}
         for p in self.predicates:
             self._check_types(p.params, f"predicate {p.name}")
+            if p.complement is not None:
+                other = preds.get(p.complement)
+                if other is None or other.complement != p.name:
+                    raise ValueError(f"predicate {p.name}: its complement {p.complement!r} must name it back")
+            for word in p.libero:
+                if word in claimed:
+                    raise ValueError(f"LIBERO's {word!r} reads as both {claimed[word]!r} and {p.name!r}")
+                claimed[word] = p.name
+        if self.holding is not None and (self.holding not in preds or len(preds[self.holding].params) != 1):
+            raise ValueError(f"holding: {self.holding!r} must be a one-argument predicate of the schema")
         for op in self.operators:
             self._check_types(op.params, f"operator {op.name}")
             names = {p.name for p in op.params}
@@ -142,6 +220,20 @@ class Schema(_Frozen):
             if op.name == name:
                 return op
         raise KeyError(f"unknown operator {name!r}; the schema has {[o.name for o in self.operators]}")
+
+    def lets_go(self, op: Operator) -> bool:
+        """Whether the option ends empty-handed (it adds no `holding`): it has ended only once
+        the hand is clear of everything as well."""
+        return not any(lit.predicate == self.holding for lit in op.add)
+
+    def from_libero(self) -> dict[str, str]:
+        """LIBERO predicate → the schema predicate its goal atoms read as."""
+        return {word: p.name for p in self.predicates for word in p.libero}
+
+    @property
+    def static(self) -> frozenset[str]:
+        """The static predicates' names (scene capabilities)."""
+        return frozenset(p.name for p in self.predicates if p.static)
 
     def predicate(self, name: str) -> Predicate:
         """The predicate called ``name``."""

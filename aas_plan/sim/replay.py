@@ -10,14 +10,16 @@ runs only ``mj_kinematics`` and ``mj_collision``: no robosuite, no LIBERO import
 from __future__ import annotations
 
 import difflib
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
+from aas_plan.bddl.nodes import PREDICATE_ARITY
 from aas_plan.schema.catalog import Catalog, Threshold, load_catalog
 from aas_plan.sim.assets import SimError, compile_model
 from aas_plan.sim.mj import (
@@ -43,7 +45,22 @@ ON_XY_RADIUS = 0.03
 ON_Z_BELOW = 0.005
 ON_Z_ABOVE = 0.10
 UP_HEIGHT = 1.0
-PREDICATES = ("in", "on", "up", "open", "close", "turnon", "turnoff", "grasped", "handempty")
+#: The tests a replay evaluates, with their arity: LIBERO's predicates and the hand's two.
+TESTS: Mapping[str, int] = {**PREDICATE_ARITY, "grasped": 1, "handempty": 0}
+
+
+class _Kind(IntEnum):
+    """How `atoms` evaluates a ground atom: one of the vectorised tables, or `holds` alone."""
+
+    HANDEMPTY = 0
+    GRASPED = 1
+    UP = 2
+    IN = 3
+    ON_REGION = 4
+    ON_ENTITY = 5
+    SCALAR = 6
+
+
 _MIN_VECTOR_JOINT_ATOMS = 4
 
 
@@ -309,9 +326,9 @@ class Replay:
     def holds(self, predicate: str, *args: str) -> bool:
         """Whether an atom holds in the current state, e.g. ``holds("in", "bowl_1", "drawer")``."""
         pred = predicate.lower()
-        arity = {"handempty": 0, "in": 2, "on": 2}.get(pred, 1)
-        if pred not in PREDICATES:
-            raise SimError(f"unknown predicate {predicate!r}; known: {', '.join(PREDICATES)}")
+        if pred not in TESTS:
+            raise SimError(f"unknown predicate {predicate!r}; known: {', '.join(TESTS)}")
+        arity = TESTS[pred]
         if len(args) != arity:
             raise SimError(f"{pred} takes {arity} argument(s), got {len(args)}")
         if pred == "handempty":
@@ -384,21 +401,21 @@ class Replay:
         return atoms
 
     def _plan(self, atoms: Sequence[GroundAtom]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each atom as (kind, i, j) for the vectorised evaluation; kind 6 falls back to `holds`."""
+        """Each atom as (kind, i, j) for the vectorised evaluation (`_Kind`; SCALAR: `holds`)."""
         kinds, first, second = [], [], []
         for atom in atoms:
             pred, args = atom[0].lower(), atom[1:]
-            kind, i, j = 6, 0, 0
+            kind, i, j = _Kind.SCALAR, 0, 0
             if pred == "handempty":
-                kind = 0
+                kind = _Kind.HANDEMPTY
             elif pred in ("grasped", "up") and args[0] in self._entities:
-                kind, i = (1 if pred == "grasped" else 2), self._entities[args[0]]
+                kind, i = (_Kind.GRASPED if pred == "grasped" else _Kind.UP), self._entities[args[0]]
             elif pred in ("in", "on") and len(args) == 2 and args[0] in self._entities:
                 i = self._entities[args[0]]
                 if args[1] in self._regions:
-                    kind, j = (3 if pred == "in" else 4), self._region_index[args[1]]
+                    kind, j = (_Kind.IN if pred == "in" else _Kind.ON_REGION), self._region_index[args[1]]
                 elif pred == "on" and args[1] in self._entities:
-                    kind, j = 5, self._entities[args[1]]
+                    kind, j = _Kind.ON_ENTITY, self._entities[args[1]]
             kinds.append(kind)
             first.append(i)
             second.append(j)
@@ -450,30 +467,30 @@ class Replay:
         )
         return plan, np.asarray(rest, dtype=int)
 
-    def _tables(self, kinds: set[int]) -> dict[int, np.ndarray]:
-        """The In (3), On-region (4), On-entity (5), Grasped (1), Up (2) and HandEmpty (0) values of
-        the current state for every entity at once; only ``kinds``. The batch twin of `_in_margin`,
-        `_on_margin` and `_on_entity` (one formula each, vectorised; the agreement test checks that
-        both paths give the same value on every state)."""
-        out: dict[int, np.ndarray] = {}
+    def _tables(self, kinds: set[_Kind]) -> dict[_Kind, np.ndarray]:
+        """The In, On-region, On-entity, Grasped, Up and HandEmpty values of the current state for
+        every entity at once; only ``kinds``. The batch twin of `_in_margin`, `_on_margin` and
+        `_on_entity` (one formula each, vectorised; the agreement test checks that both paths
+        give the same value on every state)."""
+        out: dict[_Kind, np.ndarray] = {}
         p = self.data.xpos[self._bodies]
-        if kinds & {0, 1, 4, 5}:
+        if kinds & {_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_REGION, _Kind.ON_ENTITY}:
             pairs, left, right = self._contact_tables()
             grasped = left & right
-            out[0] = np.array([not np.any(grasped & self._movable)])
-            out[1] = grasped
-        if 2 in kinds:
-            out[2] = p[:, 2] >= UP_HEIGHT
-        if kinds & {3, 4}:
+            out[_Kind.HANDEMPTY] = np.array([not np.any(grasped & self._movable)])
+            out[_Kind.GRASPED] = grasped
+        if _Kind.UP in kinds:
+            out[_Kind.UP] = p[:, 2] >= UP_HEIGHT
+        if kinds & {_Kind.IN, _Kind.ON_REGION}:
             c = self.data.site_xpos[self._sites]
             rot = self.data.site_xmat[self._sites].reshape(-1, 3, 3)
             size = self.model.site_size[self._sites]
-        if 3 in kinds:
+        if _Kind.IN in kinds:
             extent = np.abs((rot @ size[:, :, None])[:, :, 0])
             low, high = c - extent, c + extent
             low[:, 2] -= IN_Z_SLACK
-            out[3] = np.all((low[None] < p[:, None]) & (p[:, None] < high[None]), axis=2)
-        if 4 in kinds:
+            out[_Kind.IN] = np.all((low[None] < p[:, None]) & (p[:, None] < high[None]), axis=2)
+        if _Kind.ON_REGION in kinds:
             d = (rot[None] @ (p[:, None, :] - c[None])[..., None])[..., 0]
             under = (
                 (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
@@ -483,10 +500,10 @@ class Replay:
             )
             has_parent = self._region_parent >= 0
             touching = np.where(has_parent[None, :], pairs[:, np.maximum(self._region_parent, 0)], True)
-            out[4] = under & touching
-        if 5 in kinds:
+            out[_Kind.ON_REGION] = under & touching
+        if _Kind.ON_ENTITY in kinds:
             xy = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
-            out[5] = (p[None, :, 2] <= p[:, None, 2]) & pairs.T & (xy < ON_XY_RADIUS)
+            out[_Kind.ON_ENTITY] = (p[None, :, 2] <= p[:, None, 2]) & pairs.T & (xy < ON_XY_RADIUS)
         return out
 
     def atoms(
@@ -505,9 +522,9 @@ class Replay:
         rows = np.atleast_2d(np.asarray(states, dtype=float))
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
         kinds, first, second = self._plan(chosen)
-        fallback = np.flatnonzero(kinds == 6)
+        fallback = np.flatnonzero(kinds == _Kind.SCALAR)
         joint_atoms, fallback = self._joint_plan(chosen, fallback)
-        present = set(kinds.tolist()) - {6}
+        present = {_Kind(k) for k in kinds.tolist()} - {_Kind.SCALAR}
         masks = {kind: kinds == kind for kind in present}
         values = np.zeros((len(rows), len(chosen)), dtype=bool)
         for row, state in enumerate(rows):
@@ -515,9 +532,9 @@ class Replay:
             tables = self._tables(present)
             for kind, mask in masks.items():
                 table = tables[kind]
-                if kind == 0:
+                if kind == _Kind.HANDEMPTY:
                     values[row, mask] = table[0]
-                elif kind in (1, 2):
+                elif kind in (_Kind.GRASPED, _Kind.UP):
                     values[row, mask] = table[first[mask]]
                 else:
                     values[row, mask] = table[first[mask], second[mask]]

@@ -75,9 +75,9 @@ def _second_attempt(width: int) -> list[np.ndarray]:
 
 
 def _grasp_closes(actions: np.ndarray, truth: Segmentation) -> list[int]:
-    """Per grasping step (its operator adds ``grasped``), the first frame inside its segment where
+    """Per grasping step (its operator adds the schema's `holding`), the first frame inside its segment where
     the gripper command turns to closing, when a second attempt fits after it inside the step."""
-    grasping = {op.name for op in LIBERO_SCHEMA.operators if any(x.predicate == "grasped" for x in op.add)}
+    grasping = {op.name for op in LIBERO_SCHEMA.operators if not LIBERO_SCHEMA.lets_go(op)}
     grip = actions[:, -1]
     out = []
     for seg in truth.segments:

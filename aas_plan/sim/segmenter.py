@@ -122,12 +122,12 @@ def step_cues(
     """Evaluate every step's termination (with, for a step that lets go, the hand clear of
     everything, as the options end), its preconditions, and where the grip site is, on ``frames``."""
     replay = replay or Replay.from_demo(demo, scene)
-    problem = scene_problem(scene)
-    facts = SchemaFacts(replay, problem)
-    static = {p.name for p in schema.predicates if p.static}
+    problem = scene_problem(scene, schema=schema)
+    facts = SchemaFacts(replay, problem, schema)
+    static = schema.static
     chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
     checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
-    lets_go = [schema.operator(step.op).lets_go for step in plan.steps]
+    lets_go = [schema.lets_go(schema.operator(step.op)) for step in plan.steps]
     hand = hand_geoms(replay.model)
     for step in plan.steps:
         op = schema.operator(step.op)
@@ -285,8 +285,8 @@ class StateSegmenter:
         begins; the last frame for the last), which literals fail there: the demo does not show
         that step done (another task's demo, a failed attempt)."""
         out = []
-        problem = scene_problem(scene)
-        static = {p.name for p in schema.predicates if p.static}
+        problem = scene_problem(scene, schema=schema)
+        static = schema.static
         last = len(result.segments) - 1
         for k, (step, seg) in enumerate(zip(plan.steps, result.segments, strict=True)):
             frame = seg.end + 1 if k < last else seg.end
@@ -295,11 +295,11 @@ class StateSegmenter:
                 continue
             replay = replay or Replay.from_demo(demo, scene)
             replay.set_state(demo.states_at([int(cues.frames[i])])[0])
-            facts = SchemaFacts(replay, problem)
+            facts = SchemaFacts(replay, problem, schema)
             op = schema.operator(step.op)
             checks = literal_checks(op.termination, bind(op, step.args, problem.init, static))
             failing = [("" if v else "not ") + fact_text(f) for f, v in checks if facts.holds(f) != v]
-            if op.lets_go and not hand_clear(replay.data, hand_geoms(replay.model)):
+            if schema.lets_go(op) and not hand_clear(replay.data, hand_geoms(replay.model)):
                 failing.append("the hand still touches something")
             at = int(cues.frames[i])
             out.append(f"step {k} {step}: its effects do not hold at frame {at}: {'; '.join(failing)}")

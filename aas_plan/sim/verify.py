@@ -145,11 +145,11 @@ def verify(
             return verify(demos[segmentation.demo], segmentation, scene or demos.scene(), replay, schema)
     if scene is None:
         raise TypeError("verify needs the scene (or a demo file's path, whose recorded task it reads)")
-    problem = scene_problem(scene)
+    problem = scene_problem(scene, schema=schema)
     check_fits(segmentation, demo, problem, schema)
     replay = replay or Replay.from_demo(demo, scene)
-    facts = SchemaFacts(replay, problem)
-    static = {p.name for p in schema.predicates if p.static}
+    facts = SchemaFacts(replay, problem, schema)
+    static = schema.static
     checks = []
     for i, seg in enumerate(segmentation.segments):
         op = schema.operator(seg.op)
