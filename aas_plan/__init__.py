@@ -4,7 +4,9 @@ The pipeline reads left to right: `load_bddl` (a LIBERO task as a typed `Scene`)
 (a validated sequence of atomic options from the schema Σ) or `decompose` (the same plan as an
 HTN task tree) → segmentation (`StateSegmenter` from replayed states, or a VLM) → `verify` on
 replayed MuJoCo states; `generate` runs the options as scripted controllers in real LIBERO
-scenes, giving demonstrations with known boundaries.
+scenes, giving demonstrations with known boundaries. Every stage takes a `Domain` (``domain=``,
+LIBERO's `LIBERO_DOMAIN` by default): the schema Σ, its predicates' readings, HTN methods and
+policies, in one object.
 """
 
 from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl, save_bddl
@@ -13,17 +15,19 @@ from aas_plan.errors import AASError
 from aas_plan.htn import to_hddl
 from aas_plan.options import generate
 from aas_plan.planning import NoPlan, Plan, PlannerError, Step, TaskTree, decompose, plan
-from aas_plan.schema import LIBERO_SCHEMA, Schema
+from aas_plan.schema import LIBERO_DOMAIN, LIBERO_SCHEMA, Domain, Schema
 from aas_plan.sim.segmenter import StateSegmenter
 from aas_plan.sim.verify import verify
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "LIBERO_DOMAIN",
     "LIBERO_SCHEMA",
     "AASError",
     "BDDLError",
     "BDDLWarning",
+    "Domain",
     "NoPlan",
     "Plan",
     "PlannerError",

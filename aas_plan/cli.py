@@ -16,8 +16,7 @@ from typing import Any
 from tqdm import tqdm
 
 from aas_plan._files import write_text_atomic
-from aas_plan.bddl import BDDLError, BDDLWarning, Scene, load_bddl, parse_bddl
-from aas_plan.bddl.nodes import formula_atoms
+from aas_plan.bddl import BDDLError, BDDLWarning, Scene, formula_atoms, load_bddl, parse_bddl
 from aas_plan.domain import domain_text, to_pddl
 from aas_plan.errors import AASError
 from aas_plan.htn import LIBERO_HTN, to_hddl

@@ -14,10 +14,10 @@ import warnings
 from aas_plan import BDDLWarning, load_bddl, plan
 from aas_plan.domain import domain_text, problem_text, scene_problem
 from aas_plan.htn.decompose import decompose_problem, leaves
-from aas_plan.htn.libero import LIBERO_HTN
 from aas_plan.libero_paths import bddl_files
 from aas_plan.planning.planners import search_pyperplan
 from aas_plan.schema import LIBERO_SCHEMA
+from aas_plan.schema.libero_methods import LIBERO_HTN
 
 SUITES = ("libero_10", "libero_goal", "libero_spatial", "libero_object", "libero_90")
 

@@ -17,8 +17,7 @@ import warnings
 from pathlib import Path
 
 from aas_plan import BDDLError, NoPlan, load_bddl, plan, to_pddl
-from aas_plan.bddl.model import Scene
-from aas_plan.bddl.nodes import formula_atoms
+from aas_plan.bddl import Scene, formula_atoms
 from aas_plan.domain import scene_problem
 from aas_plan.planning.result import Plan
 

@@ -2,7 +2,7 @@
 
 from aas_plan.bddl.errors import BDDLError, BDDLWarning
 from aas_plan.bddl.model import Scene
-from aas_plan.bddl.nodes import PREDICATE_ARITY, And, Atom, Formula, Not, Or, Region, Span
+from aas_plan.bddl.nodes import PREDICATE_ARITY, And, Atom, Formula, Not, Or, Region, Span, formula_atoms
 from aas_plan.bddl.parser import load_bddl, parse_bddl
 from aas_plan.bddl.writer import bddl_text, save_bddl
 
@@ -19,6 +19,7 @@ __all__ = [
     "Scene",
     "Span",
     "bddl_text",
+    "formula_atoms",
     "load_bddl",
     "parse_bddl",
     "save_bddl",

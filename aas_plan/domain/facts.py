@@ -15,8 +15,8 @@ from aas_plan.bddl.nodes import Atom
 from aas_plan.domain.literals import Fact
 from aas_plan.errors import AASError
 from aas_plan.schema.catalog import Catalog, RegionRole, load_catalog
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 
 @dataclass(frozen=True)
@@ -93,12 +93,12 @@ def _live_regions(scene: Scene) -> list[str]:
     return [k for k, r in scene.regions.items() if r.target in declared]
 
 
-def scene_problem(scene: Scene, catalog: Catalog | None = None, schema: Schema = LIBERO_SCHEMA) -> Problem:
+def scene_problem(scene: Scene, catalog: Catalog | None = None, domain: Domain = LIBERO_DOMAIN) -> Problem:
     """Ground a scene into the schema's terms, its goal atoms read as `Schema.from_libero` says
     (raises `SceneError` for unknown categories, or a goal predicate the schema does not read)."""
     catalog = catalog or load_catalog()
     try:
-        return _build(scene, catalog, schema.from_libero())
+        return _build(scene, catalog, domain.schema.from_libero())
     except KeyError as err:
         raise SceneError(f"{scene.source or scene.problem}: {err.args[0]}") from None
 

@@ -15,12 +15,38 @@ from dataclasses import dataclass
 
 from aas_plan.domain.facts import Problem
 from aas_plan.domain.literals import Fact, FactIndex, apply
-from aas_plan.htn.model import HTNDomain, TaskNode
+from aas_plan.schema.htn import HTNDomain
 
 #: Nesting limit: LIBERO's methods nest four deep; a cyclic method set stops here.
 MAX_DEPTH = 32
 #: How many decompositions of one goal task are tried at one point before the next order.
 ALTERNATIVES = 4
+
+
+@dataclass(frozen=True)
+class TaskNode:
+    """A node of a decomposition: a compound task with the method chosen, or a primitive step.
+    It covers plan steps ``first`` … ``stop - 1`` (none when ``first == stop``: already done)."""
+
+    name: str
+    args: tuple[str, ...]
+    method: str | None  # None for a primitive step
+    children: tuple[TaskNode, ...]
+    first: int
+    stop: int
+
+    @property
+    def steps(self) -> range:
+        """Indices of the plan steps this node covers."""
+        return range(self.first, self.stop)
+
+    @property
+    def primitive(self) -> bool:
+        """Whether this node is an atomic step (an operator), not a compound task."""
+        return self.method is None
+
+    def __str__(self) -> str:
+        return f"{self.name}({', '.join(self.args)})"
 
 
 @dataclass(frozen=True)

@@ -6,8 +6,9 @@ from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.pddl import domain_text
 from aas_plan.htn.decompose import decompose_problem, goal_calls
-from aas_plan.htn.libero import LIBERO_HTN
-from aas_plan.htn.model import Call, HTNDomain
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.htn import Call, HTNDomain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.schema.model import Lit, Param
 
 
@@ -86,6 +87,9 @@ def hddl_problem_text(domain: HTNDomain, problem: Problem) -> str:
     return "\n".join(lines)
 
 
-def to_hddl(scene: Scene, domain: HTNDomain = LIBERO_HTN) -> tuple[str, str]:
-    """``(domain_text, problem_text)`` in HDDL, from the same schema and methods as the HTN."""
-    return hddl_domain_text(domain), hddl_problem_text(domain, scene_problem(scene, schema=domain.schema))
+def to_hddl(scene: Scene, domain: Domain = LIBERO_DOMAIN) -> tuple[str, str]:
+    """``(domain_text, problem_text)`` in HDDL, from the domain's schema and HTN methods."""
+    if domain.htn is None:
+        raise ValueError(f"the {domain.name} domain has no HTN methods to write as HDDL")
+    problem = scene_problem(scene, domain=domain)
+    return hddl_domain_text(domain.htn), hddl_problem_text(domain.htn, problem)

@@ -18,10 +18,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aas_plan.domain.literals import Fact, apply, bind, fact_text, ground, literal_checks
-from aas_plan.options.policies import POLICIES, Policy
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan, Step
+from aas_plan.schema.domain import Policy
 from aas_plan.schema.model import Operator, Schema
 
 #: ``step(action)`` advances the env by one control step.
@@ -189,16 +189,17 @@ def execute(
     reserve_last: int = 0,
     max_recoveries: int = MAX_RECOVERIES,
     planner: str = "pyperplan",
-    policies: Mapping[str, Policy] = POLICIES,
+    policies: Mapping[str, Policy] | None = None,
 ) -> Episode:
-    """Run ``plan`` with execution monitoring (see the module docstring), each step by the
-    policy of its operator in ``policies``, over the world's schema (`World.schema`). Each option
-    may run for its operator's ``max_frames``; the last step of a plan ``reserve_last`` fewer,
-    leaving room for frames the caller appends."""
+    """Run ``plan`` with execution monitoring (see the module docstring) in the world's domain
+    (`World.domain`), each step by its operator's policy in ``policies`` (the domain's by
+    default). Each option may run for its operator's ``max_frames``; the last step of a plan
+    ``reserve_last`` fewer, leaving room for frames the caller appends."""
+    policies = policies if policies is not None else w.domain.policy_table()
     missing = sorted({s.op for s in plan.steps} - set(policies))
     if missing:
         raise KeyError(f"no policy for {', '.join(missing)}; policies are given for {sorted(policies)}")
-    schema = w.schema
+    schema = w.domain.schema
     episode = episode or Episode()
     runner = _Runner(w, step_env, schema, episode, policies)
     remaining = list(plan.steps)
@@ -207,7 +208,7 @@ def execute(
         # the scene is not quite as its task file says (LIBERO's init states leave a drawer short
         # of Open, an object off its zone): plan from what is there, so every step's
         # preconditions hold where it starts
-        found = make_plan(here, planner, schema=schema)
+        found = make_plan(here, planner, domain=w.domain)
         if not isinstance(found, NoPlan):
             remaining = list(found.steps)
             episode.initial_plan = found
@@ -239,7 +240,7 @@ def execute(
                 episode.stopped = f"{remaining[0]}: {unmet} (after {episode.recoveries} recoveries)"
                 break
             continue
-        found = make_plan(here, planner, schema=schema)
+        found = make_plan(here, planner, domain=w.domain)
         if isinstance(found, NoPlan):
             if not run.terminated:
                 episode.stopped = f"{step}: {run.reason}; no plan from the observed state: {found.message}"

@@ -16,8 +16,8 @@ from aas_plan.domain.literals import Fact
 from aas_plan.options.control import Arm
 from aas_plan.options.geometry import Grasp, geom_points, height_map
 from aas_plan.options.reach import Probe
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.sim.facts import SchemaFacts, observable_facts
 from aas_plan.sim.mj import COLLIDING, collision_geoms, hand_geoms, subtree
 from aas_plan.sim.replay import Replay, hand_clear
@@ -27,15 +27,15 @@ class World:
     """A scene bound to live MuJoCo data (the env's own), read by the option policies."""
 
     def __init__(
-        self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, schema: Schema = LIBERO_SCHEMA
+        self, model: mujoco.MjModel, data: mujoco.MjData, scene: Scene, domain: Domain = LIBERO_DOMAIN
     ) -> None:
-        self.model, self.data, self.scene, self.schema = model, data, scene, schema
+        self.model, self.data, self.scene, self.domain = model, data, scene, domain
         self.arm = Arm(model, data)
         self.replay = Replay(model, scene)
-        self.problem: Problem = scene_problem(scene, schema=schema)
-        self.facts = SchemaFacts(self.replay, self.problem, schema)
+        self.problem: Problem = scene_problem(scene, domain=domain)
+        self.facts = SchemaFacts(self.replay, self.problem, domain)
         self._observable = sorted(
-            f for f in observable_facts(self.problem, schema) if all(self.replay.knows(a) for a in f[1:])
+            f for f in observable_facts(self.problem, domain) if all(self.replay.knows(a) for a in f[1:])
         )
         #: How often each step (``pick(bowl_1, …)``) has been started here: a retry may try otherwise.
         self.tries: Counter[str] = Counter()

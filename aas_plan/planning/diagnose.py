@@ -6,8 +6,8 @@ from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import Fact
 from aas_plan.planning.result import NoPlan
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 _WHAT = {"movable": "an object", "fixture": "a fixture", "region": "a region"}
 
@@ -48,7 +48,7 @@ def blocked_goals(problem: Problem) -> list[str]:
 
 
 def reachable_problem(
-    source: Scene | Problem, planner: str, schema: Schema = LIBERO_SCHEMA
+    source: Scene | Problem, planner: str, domain: Domain = LIBERO_DOMAIN
 ) -> Problem | NoPlan:
     """The planning problem of a scene (or ``source`` itself), or the `NoPlan` every planner
     answers before searching: a scene the schema cannot express, or a goal out of reach."""
@@ -56,7 +56,7 @@ def reachable_problem(
         problem = source
     else:
         try:
-            problem = scene_problem(source, schema=schema)
+            problem = scene_problem(source, domain=domain)
         except ValueError as err:  # a goal with or/not, or a category the catalog lacks
             return NoPlan(task=source.task_name, planner=planner, reason=str(err))
     blocked = blocked_goals(problem)

@@ -16,14 +16,13 @@ from aas_plan.domain.facts import Problem
 from aas_plan.domain.pddl import domain_text, problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.errors import AASError
-from aas_plan.htn.libero import LIBERO_HTN
 from aas_plan.planning.diagnose import reachable_problem
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
 from aas_plan.planning.tree import decompose
 from aas_plan.planning.validation import check_plan
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 #: Seconds a search may take before it gives up with a `NoPlan`.
 DEFAULT_TIME_LIMIT = 30.0
@@ -95,7 +94,7 @@ def plan(
     planner: str = "pyperplan",
     *,
     time_limit: float = DEFAULT_TIME_LIMIT,
-    schema: Schema = LIBERO_SCHEMA,
+    domain: Domain = LIBERO_DOMAIN,
 ) -> Plan | NoPlan:
     """Plan a scene's goal (or a `Problem`'s, e.g. one built from facts observed on a live sim
     with `Problem.at_state`) as atomic steps with ``"pyperplan"`` (optimal), ``"htn"`` (the HTN
@@ -110,14 +109,10 @@ def plan(
     if planner not in ("pyperplan", "htn") and not planner.startswith("up:"):
         raise PlannerError(f"unknown planner {planner!r}: use 'pyperplan', 'htn' or 'up:<engine>'")
     if planner == "htn":  # one HTN path: the plan is the decomposition tree's
-        if schema != LIBERO_HTN.schema:
-            raise PlannerError(
-                f"the HTN methods are the {LIBERO_HTN.schema.name} schema's; for the {schema.name} schema"
-                " decompose with its own methods: aas_plan.decompose(source, domain=HTNDomain(...))"
-            )
-        tree = decompose(source)
+        tree = decompose(source, domain)
         return tree if isinstance(tree, NoPlan) else tree.plan
-    problem = reachable_problem(source, planner, schema)
+    schema = domain.schema
+    problem = reachable_problem(source, planner, domain)
     if isinstance(problem, NoPlan):
         return problem
     task = problem.task

@@ -10,18 +10,18 @@ from aas_plan.domain.facts import scene_problem
 from aas_plan.domain.literals import Fact
 from aas_plan.domain.up import up_problem
 from aas_plan.planning.result import Plan
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 
 def plan_states(
-    scene: Scene, plan: Plan, facts: Iterable[Fact], schema: Schema = LIBERO_SCHEMA
+    scene: Scene, plan: Plan, facts: Iterable[Fact], domain: Domain = LIBERO_DOMAIN
 ) -> list[frozenset[Fact]]:
     """Which of ``facts`` hold before the first step and after each step (K + 1 states)."""
     from unified_planning.plans import ActionInstance
     from unified_planning.shortcuts import SequentialSimulator
 
-    problem = up_problem(schema, scene_problem(scene, schema=schema))
+    problem = up_problem(domain.schema, scene_problem(scene, domain=domain))
     wanted = sorted(set(facts))
     expressions = [problem.fluent(f[0])(*(problem.object(a) for a in f[1:])) for f in wanted]
     out = []

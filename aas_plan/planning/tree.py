@@ -7,13 +7,13 @@ from dataclasses import dataclass
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem
 from aas_plan.domain.up import up_problem
-from aas_plan.htn.decompose import decompose_problem, leaves
-from aas_plan.htn.libero import LIBERO_HTN
-from aas_plan.htn.model import HTNDomain, TaskNode
+from aas_plan.htn.decompose import TaskNode, decompose_problem, leaves
 from aas_plan.planning.diagnose import reachable_problem
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
 from aas_plan.planning.validation import check_plan
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 
 @dataclass(frozen=True)
@@ -56,14 +56,17 @@ class TaskTree:
         return "\n".join(lines)
 
 
-def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTree | NoPlan:
-    """Decompose the goal of a scene (or of a `Problem`) into the schema's atomic steps; the flat
-    plan is UP-validated."""
-    problem = reachable_problem(source, "htn", domain.schema)
+def decompose(source: Scene | Problem, domain: Domain = LIBERO_DOMAIN) -> TaskTree | NoPlan:
+    """Decompose the goal of a scene (or of a `Problem`) into the domain's atomic steps by its
+    HTN methods; the flat plan is UP-validated. A domain without methods gives a `NoPlan`."""
+    problem = reachable_problem(source, "htn", domain)
     if isinstance(problem, NoPlan):
         return problem
     task = problem.task
-    roots = decompose_problem(domain, problem)
+    if domain.htn is None:
+        return NoPlan(task=task, planner="htn", reason=f"the {domain.name} domain has no HTN methods")
+    schema = domain.schema
+    roots = decompose_problem(domain.htn, problem)
     if roots is None:
         return NoPlan(
             task=task, planner="htn", reason="no decomposition of the goal tasks keeps every goal achieved"
@@ -73,7 +76,7 @@ def decompose(source: Scene | Problem, domain: HTNDomain = LIBERO_HTN) -> TaskTr
         task=task,
         language=problem.language,
         planner="htn",
-        steps=steps_of(domain.schema, problem, ground),
-        validation=check_plan(up_problem(domain.schema, problem), ground),
+        steps=steps_of(schema, problem, ground),
+        validation=check_plan(up_problem(schema, problem), ground),
     )
     return TaskTree(task=task, roots=roots, plan=plan)

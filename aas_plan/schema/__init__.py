@@ -1,21 +1,35 @@
 """The typed atomic-action schema Σ (one source of truth) and LIBERO's category catalog."""
 
 from aas_plan.schema.catalog import Catalog, Category, RegionRole, load_catalog
+from aas_plan.schema.domain import Domain, Policy
+from aas_plan.schema.htn import Call, HTNDomain, Method, Task
 from aas_plan.schema.language import render
 from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Duration, Lit, Operator, Param, Predicate, Schema
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
+from aas_plan.schema.libero_methods import LIBERO_HTN
+from aas_plan.schema.model import Duration, Evaluator, Lit, Operator, Param, Predicate, Reading, Schema
 
 __all__ = [
+    "LIBERO_DOMAIN",
+    "LIBERO_HTN",
     "LIBERO_SCHEMA",
+    "Call",
     "Catalog",
     "Category",
+    "Domain",
     "Duration",
+    "Evaluator",
+    "HTNDomain",
     "Lit",
+    "Method",
     "Operator",
     "Param",
+    "Policy",
     "Predicate",
+    "Reading",
     "RegionRole",
     "Schema",
+    "Task",
     "load_catalog",
     "render",
 ]

@@ -16,8 +16,8 @@ from typing import Any
 
 from aas_plan.bddl.model import Scene
 from aas_plan.planning.result import Plan
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.confidence import with_confidence
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.keyframes import uniform
@@ -47,10 +47,10 @@ def build_prompt(
     T: int,
     few_shot: Sequence[tuple[Plan, Segmentation]] = (),
     durations: DurationModel | None = None,
-    schema: Schema = LIBERO_SCHEMA,
+    domain: Domain = LIBERO_DOMAIN,
 ) -> list[Message]:
     """The messages asking a VLM to segment a T-frame demo into the plan's K steps."""
-    durations = durations or DurationModel.from_schema(schema)
+    durations = durations or DurationModel.from_schema(domain.schema)
     k = len(plan.steps)
     system = (
         "You segment robot demonstrations into atomic actions. Frames are 0-based and segments are "
@@ -62,7 +62,7 @@ def build_prompt(
     ops = "\n".join(
         f"- {op.signature()}: pre {', '.join(map(str, op.pre))}; adds {', '.join(map(str, op.add))}; "
         f"{op.duration.min_frames}-{op.duration.max_frames} frames"
-        for op in schema.operators
+        for op in domain.schema.operators
     )
     steps = "\n".join(
         f"{i}. {_label(s.op, s.args)} — {s.text} "
@@ -241,14 +241,20 @@ class VLMSegmenter:
 
     client: Client
     durations: DurationModel | None = None
+    domain: Domain = LIBERO_DOMAIN
     keyframe_budget: int = 16
     max_retries: int = 2
 
     def segment(self, demo: Demo, scene: Scene, plan: Plan) -> Segmentation | Rejection:
         """A validated segmentation with calibrated confidences, or every reason it failed."""
-        durations = self.durations or DurationModel.from_schema()
-        messages = build_prompt(
-            scene, plan, uniform(demo.T, self.keyframe_budget), demo.T, durations=durations
+        durations = self.durations or DurationModel.from_schema(self.domain.schema)
+        messages = build_prompt(  # the prompt lists the domain's operators
+            scene,
+            plan,
+            uniform(demo.T, self.keyframe_budget),
+            demo.T,
+            durations=durations,
+            domain=self.domain,
         )
         reasons: tuple[str, ...] = ()
         for _ in range(1 + self.max_retries):

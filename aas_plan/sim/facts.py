@@ -34,7 +34,8 @@ from itertools import product
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import Fact
-from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.schema.model import Predicate, Reading, Schema
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.replay import Replay
@@ -47,10 +48,10 @@ ZONE_SETTLE_SLACK = 0.02
 class SchemaFacts:
     """Schema facts (the planner's vocabulary) evaluated on the replay's current state."""
 
-    def __init__(self, replay: Replay, problem: Problem, schema: Schema = LIBERO_SCHEMA) -> None:
+    def __init__(self, replay: Replay, problem: Problem, domain: Domain = LIBERO_DOMAIN) -> None:
         self.replay = replay
         self.problem = problem
-        self.schema = schema
+        self.schema = schema = domain.schema
         self.predicates = {p.name: p for p in schema.predicates}
         #: The schema's name for LIBERO's On (what ``clear`` looks for on a thing).
         self.on = next((p.name for p in schema.predicates if p.sim == "on"), None)
@@ -149,18 +150,18 @@ def abstract_trace(
     scene: Scene,
     frames: Sequence[int],
     replay: Replay | None = None,
-    schema: Schema = LIBERO_SCHEMA,
+    domain: Domain = LIBERO_DOMAIN,
 ) -> list[frozenset[Fact]]:
     """The observable symbolic state (schema facts) at each of ``frames``, in the planner's
     closed-world reading (``closed`` = not Open, ``turned_off`` = not TurnOn), so that it can be
     compared step by step with the plan's own states."""
     replay = replay or Replay.from_demo(demo, scene)
-    problem = scene_problem(scene, schema=schema)
-    facts = SchemaFacts(replay, problem, schema)
+    problem = scene_problem(scene, domain=domain)
+    facts = SchemaFacts(replay, problem, domain)
     # the plan's model does not track what rests on the table itself (only recovery reads it)
     candidates = sorted(
         f
-        for f in observable_facts(problem, schema)
+        for f in observable_facts(problem, domain)
         if all(replay.knows(a) and a not in replay.workspaces for a in f[1:])
     )
     out = []
@@ -178,11 +179,12 @@ def _is_a(problem: Problem, schema: Schema, name: str, typ: str) -> bool:
     return here == typ
 
 
-def observable_facts(problem: Problem, schema: Schema = LIBERO_SCHEMA) -> set[Fact]:
+def observable_facts(problem: Problem, domain: Domain = LIBERO_DOMAIN) -> set[Fact]:
     """Every ground observable fact the planner's model can speak of: things on supports, in
     containers (not "in" a table area, which LIBERO's box test also grants), held, and the
     units' and switches' states; every grounding of a custom predicate over objects of its
     types; plus whatever the initial state and goal name."""
+    schema = domain.schema
     names = {p.name for p in schema.predicates}
     movable = [n for n, t in problem.objects.items() if t == "movable"]
     supports = {f[1] for f in problem.init if f[0] == "support"}

@@ -33,8 +33,8 @@ from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import scene_problem
 from aas_plan.domain.literals import Fact, bind, fact_text, literal_checks
 from aas_plan.planning.result import Plan
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.confidence import with_confidence
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.keyframes import jittered
@@ -117,13 +117,14 @@ def step_cues(
     plan: Plan,
     frames: Sequence[int] | None = None,
     replay: Replay | None = None,
-    schema: Schema = LIBERO_SCHEMA,
+    domain: Domain = LIBERO_DOMAIN,
 ) -> StepCues:
     """Evaluate every step's termination (with, for a step that lets go, the hand clear of
     everything, as the options end), its preconditions, and where the grip site is, on ``frames``."""
     replay = replay or Replay.from_demo(demo, scene)
-    problem = scene_problem(scene, schema=schema)
-    facts = SchemaFacts(replay, problem, schema)
+    schema = domain.schema
+    problem = scene_problem(scene, domain=domain)
+    facts = SchemaFacts(replay, problem, domain)
     static = schema.static
     chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
     checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
@@ -174,9 +175,11 @@ class StateSegmenter:
     motion at pace 1, that break ties the predicates leave open (the schema's when None).
     ``frames`` restricts the segmenter to keyframes (all frames when None); ``jitter_runs``
     extra runs on keyframes moved by up to ``jitter`` frames give each segment's jitter
-    agreement, which Stage III blends into its confidence."""
+    agreement, which Stage III blends into its confidence. ``domain``: whose operators and
+    predicates the plan's steps are."""
 
     durations: DurationModel | None = None
+    domain: Domain = LIBERO_DOMAIN
     prior: DurationModel | None = None
     frames: Sequence[int] | None = None
     jitter: int = 2
@@ -206,7 +209,7 @@ class StateSegmenter:
     ) -> list[int]:
         """The start frame of each step (the first is 0), by dynamic programming over the cues;
         ``pace`` is the demo's (`pace`; by default read off these cues)."""
-        prior = self.prior or DurationModel.from_schema()
+        prior = self.prior or DurationModel.from_schema(self.domain.schema)
         f, K, n = cues.frames.astype(int), len(plan.steps), len(cues.frames)
         if n < K:
             raise ValueError(f"{n} evaluated frames cannot hold {K} steps")
@@ -279,13 +282,13 @@ class StateSegmenter:
         scene: Scene,
         plan: Plan,
         replay: Replay | None,
-        schema: Schema = LIBERO_SCHEMA,
     ) -> list[str]:
         """For each step whose effects do not hold where its segment ends (where the next one
         begins; the last frame for the last), which literals fail there: the demo does not show
         that step done (another task's demo, a failed attempt)."""
         out = []
-        problem = scene_problem(scene, schema=schema)
+        schema = self.domain.schema
+        problem = scene_problem(scene, domain=self.domain)
         static = schema.static
         last = len(result.segments) - 1
         for k, (step, seg) in enumerate(zip(plan.steps, result.segments, strict=True)):
@@ -295,7 +298,7 @@ class StateSegmenter:
                 continue
             replay = replay or Replay.from_demo(demo, scene)
             replay.set_state(demo.states_at([int(cues.frames[i])])[0])
-            facts = SchemaFacts(replay, problem, schema)
+            facts = SchemaFacts(replay, problem, self.domain)
             op = schema.operator(step.op)
             checks = literal_checks(op.termination, bind(op, step.args, problem.init, static))
             failing = [("" if v else "not ") + fact_text(f) for f, v in checks if facts.holds(f) != v]
@@ -311,8 +314,8 @@ class StateSegmenter:
         """A validated segmentation with calibrated confidences, or the reasons it was rejected."""
         if not plan.steps:
             return Rejection(demo.demo_id, ("the plan is empty: nothing to segment",))
-        durations = self.durations or DurationModel.from_schema()
-        cues = cues or step_cues(demo, scene, plan, None, replay)
+        durations = self.durations or DurationModel.from_schema(self.domain.schema)
+        cues = cues or step_cues(demo, scene, plan, None, replay, self.domain)
         main = cues.at(self.frames) if self.frames is not None else cues
         pace = self.pace(cues)  # the demo's, on every frame evaluated, whatever the keyframes
         result = self._run(main, demo, scene, plan, pace)

@@ -12,8 +12,8 @@ from aas_plan.bddl import load_bddl
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import bind, fact_text, ground
-from aas_plan.schema.libero import LIBERO_SCHEMA
-from aas_plan.schema.model import Schema
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.model import Segmentation, SegmentationError
 from aas_plan.sim.demos import Demo, DemoFile
 from aas_plan.sim.facts import SchemaFacts
@@ -94,7 +94,7 @@ class VerificationReport:
 
 
 def check_fits(
-    segmentation: Segmentation, demo: Demo, problem: Problem, schema: Schema = LIBERO_SCHEMA
+    segmentation: Segmentation, demo: Demo, problem: Problem, domain: Domain = LIBERO_DOMAIN
 ) -> None:
     """SegmentationError, naming the segment, where a segmentation cannot be about this demo and
     task: another length, an operator the schema lacks, the wrong number of arguments, or an
@@ -104,7 +104,7 @@ def check_fits(
             f"segmentation of {segmentation.demo!r} covers T={segmentation.T} frames,"
             f" but demo {demo.demo_id!r} has {demo.T}"
         )
-    known = set(problem.objects)
+    schema, known = domain.schema, set(problem.objects)
     for i, seg in enumerate(segmentation.segments):
         label = f"segment {i} {seg.op}({', '.join(seg.args)})"
         try:
@@ -128,7 +128,7 @@ def verify(
     segmentation: Segmentation | str | os.PathLike[str],
     scene: Scene | str | os.PathLike[str] | None = None,
     replay: Replay | None = None,
-    schema: Schema = LIBERO_SCHEMA,
+    domain: Domain = LIBERO_DOMAIN,
 ) -> VerificationReport:
     """Check every segment's preconditions at its start frame and its effects at its end frame,
     and the goal at the last frame, on the demo's replayed states. SegmentationError (`check_fits`)
@@ -142,13 +142,14 @@ def verify(
         scene = load_bddl(scene)
     if isinstance(demo, (str, os.PathLike)):
         with DemoFile(demo) as demos:
-            return verify(demos[segmentation.demo], segmentation, scene or demos.scene(), replay, schema)
+            return verify(demos[segmentation.demo], segmentation, scene or demos.scene(), replay, domain)
     if scene is None:
         raise TypeError("verify needs the scene (or a demo file's path, whose recorded task it reads)")
-    problem = scene_problem(scene, schema=schema)
-    check_fits(segmentation, demo, problem, schema)
+    schema = domain.schema
+    problem = scene_problem(scene, domain=domain)
+    check_fits(segmentation, demo, problem, domain)
     replay = replay or Replay.from_demo(demo, scene)
-    facts = SchemaFacts(replay, problem, schema)
+    facts = SchemaFacts(replay, problem, domain)
     static = schema.static
     checks = []
     for i, seg in enumerate(segmentation.segments):

@@ -1,4 +1,5 @@
-"""HTN data: compound tasks and methods over the schema's operators, and the decomposition tree."""
+"""HTN data: compound tasks and methods over the schema's operators (the decomposer and the
+HDDL writer are `aas_plan.htn`'s)."""
 
 from __future__ import annotations
 
@@ -97,29 +98,3 @@ class HTNDomain:
     def methods_for(self, task: str) -> tuple[Method, ...]:
         """The methods of a task, in the order the decomposer tries them."""
         return tuple(m for m in self.methods if m.task.name == task)
-
-
-@dataclass(frozen=True)
-class TaskNode:
-    """A node of a decomposition: a compound task with the method chosen, or a primitive step.
-    It covers plan steps ``first`` … ``stop - 1`` (none when ``first == stop``: already done)."""
-
-    name: str
-    args: tuple[str, ...]
-    method: str | None  # None for a primitive step
-    children: tuple[TaskNode, ...]
-    first: int
-    stop: int
-
-    @property
-    def steps(self) -> range:
-        """Indices of the plan steps this node covers."""
-        return range(self.first, self.stop)
-
-    @property
-    def primitive(self) -> bool:
-        """Whether this node is an atomic step (an operator), not a compound task."""
-        return self.method is None
-
-    def __str__(self) -> str:
-        return f"{self.name}({', '.join(self.args)})"

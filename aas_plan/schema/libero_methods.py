@@ -8,7 +8,7 @@ method is "already done"; the decomposer tries methods in the order written here
 
 from __future__ import annotations
 
-from aas_plan.htn.model import Call, HTNDomain, Method, Task
+from aas_plan.schema.htn import Call, HTNDomain, Method, Task
 from aas_plan.schema.libero import LIBERO_SCHEMA
 from aas_plan.schema.notation import lits as _lits
 from aas_plan.schema.notation import params as _params
