@@ -16,7 +16,7 @@ from aas_plan.htn import to_hddl
 from aas_plan.options import generate
 from aas_plan.planning import NoPlan, Plan, PlannerError, Step, TaskTree, decompose, plan
 from aas_plan.schema import LIBERO_DOMAIN, LIBERO_SCHEMA, Domain, Schema
-from aas_plan.sim.segmenter import StateSegmenter
+from aas_plan.sim.state_segmenter import StateSegmenter
 from aas_plan.sim.verify import verify
 
 __version__ = "0.1.0"

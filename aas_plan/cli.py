@@ -590,7 +590,7 @@ def cmd_perturb(args: argparse.Namespace) -> int:
 
 def cmd_segment(args: argparse.Namespace) -> int:
     """``aas-plan segment DEMO.hdf5 [--bddl FILE] --json``: segment demos from replayed states."""
-    from aas_plan.sim.segmenter import StateSegmenter
+    from aas_plan.sim.state_segmenter import StateSegmenter
 
     results: list[dict[str, object]] = []
     rejected = 0

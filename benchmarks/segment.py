@@ -44,7 +44,7 @@ def main() -> None:
     from aas_plan.segments.metrics import stability_at_jitter
     from aas_plan.segments.model import Segmentation
     from aas_plan.sim import DemoFile, Replay
-    from aas_plan.sim.segmenter import StateSegmenter, step_cues
+    from aas_plan.sim.state_segmenter import StateSegmenter, step_cues
     from aas_plan.sim.verify import verify
 
     files = [

@@ -40,7 +40,7 @@ def main() -> None:
     from aas_plan.segments.durations import DurationModel
     from aas_plan.segments.model import Segmentation
     from aas_plan.sim import DemoFile, Replay
-    from aas_plan.sim.segmenter import StateSegmenter
+    from aas_plan.sim.state_segmenter import StateSegmenter
 
     files = [
         p for x in args.paths for p in (sorted(Path(x).glob("*.hdf5")) if Path(x).is_dir() else [Path(x)])

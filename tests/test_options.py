@@ -112,7 +112,7 @@ def test_generated_demo_replays_in_libero(generated: Generated) -> None:
 @pytest.mark.libero
 @pytest.mark.slow
 def test_state_segmenter_finds_the_boundaries(generated: Generated) -> None:
-    from aas_plan.sim.segmenter import StateSegmenter
+    from aas_plan.sim.state_segmenter import StateSegmenter
 
     bddl, report = generated["bowl"]
     scene, found = _scene_plan(bddl)
@@ -241,7 +241,7 @@ def test_state_segmenter_rejects_the_wrong_plan_naming_the_literal(generated: Ge
     """The drawer demo segmented as "open the top drawer" (the wrong drawer): β never holds, so
     the segmentation is rejected, saying which step's which effect does not hold."""
     from aas_plan.planning.result import Step
-    from aas_plan.sim.segmenter import StateSegmenter
+    from aas_plan.sim.state_segmenter import StateSegmenter
 
     bddl, report = generated["drawer"]
     scene, right = _scene_plan(bddl)

@@ -105,7 +105,7 @@ def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
     from aas_plan.planning import plan
     from aas_plan.segments.durations import DurationModel
     from aas_plan.sim.retime import retime_file
-    from aas_plan.sim.segmenter import StateSegmenter
+    from aas_plan.sim.state_segmenter import StateSegmenter
 
     bddl, report = generated["bowl"]
     same = retime_file(report.path, tmp_path / "same.hdf5", Timing())

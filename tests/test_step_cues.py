@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from aas_plan.segments.keyframes import jittered
-from aas_plan.sim.segmenter import StepCues
+from aas_plan.sim.state_segmenter import StepCues
 
 
 def _corner(T: int = 60) -> StepCues:

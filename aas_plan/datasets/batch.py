@@ -25,7 +25,7 @@ from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoFile
-from aas_plan.sim.segmenter import StateSegmenter
+from aas_plan.sim.state_segmenter import StateSegmenter
 
 #: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
 DURATIONS_FILE = "durations.json"

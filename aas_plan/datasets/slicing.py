@@ -16,7 +16,7 @@ from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import DemoFile, DemoFileError, demo_order
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.segmenter import StateSegmenter
+from aas_plan.sim.state_segmenter import StateSegmenter
 from aas_plan.sim.verify import verify
 
 

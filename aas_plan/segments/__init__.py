@@ -1,6 +1,7 @@
 """Segments (Stage II contract), validation and confidence (Stage III), and the paper's metrics."""
 
 from aas_plan.segments.confidence import Weights, calibrate, confident, jitter_agreement, with_confidence
+from aas_plan.segments.contract import DemoHeader, DemoInfo, Rejection, Segmenter
 from aas_plan.segments.durations import DurationModel, duration_slack
 from aas_plan.segments.keyframes import change_points, jittered, uniform
 from aas_plan.segments.metrics import (
@@ -13,14 +14,13 @@ from aas_plan.segments.metrics import (
     stability_at_jitter,
 )
 from aas_plan.segments.model import Segment, Segmentation, SegmentationError, load_segmentations
-from aas_plan.segments.segmenter import Demo, DemoInfo, Rejection, Segmenter
 from aas_plan.segments.validate import Check, ValidationReport, validate
 from aas_plan.segments.vlm import ReplyProblems, VLMSegmenter, build_prompt, parse_response, response_schema
 
 __all__ = [
     "Check",
     "DatasetSummary",
-    "Demo",
+    "DemoHeader",
     "DemoInfo",
     "DurationModel",
     "PairMetrics",

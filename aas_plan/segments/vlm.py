@@ -19,10 +19,10 @@ from aas_plan.planning.result import Plan
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.confidence import with_confidence
+from aas_plan.segments.contract import DemoHeader, Rejection
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.keyframes import uniform
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.segments.segmenter import Demo, Rejection
 from aas_plan.segments.validate import validate
 
 Message = dict[str, Any]
@@ -245,7 +245,7 @@ class VLMSegmenter:
     keyframe_budget: int = 16
     max_retries: int = 2
 
-    def segment(self, demo: Demo, scene: Scene, plan: Plan) -> Segmentation | Rejection:
+    def segment(self, demo: DemoHeader, scene: Scene, plan: Plan) -> Segmentation | Rejection:
         """A validated segmentation with calibrated confidences, or every reason it failed."""
         durations = self.durations or DurationModel.from_schema(self.domain.schema)
         messages = build_prompt(  # the prompt lists the domain's operators

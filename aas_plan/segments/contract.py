@@ -1,5 +1,6 @@
 """The Stage II contract: a segmenter turns a demo, its scene and its plan into a segmentation
-(or a rejection with reasons). Anything with ``demo_id`` and ``T`` is a demo here."""
+(or a rejection with reasons). Anything with ``demo_id`` and ``T`` is a `DemoHeader` here (a
+replayable `aas_plan.sim.Demo` is one)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from aas_plan.segments.model import Segmentation
 
 
 @runtime_checkable
-class Demo(Protocol):
+class DemoHeader(Protocol):
     """What a segmenter needs to know of a demonstration at least: its id and frame count."""
 
     @property
@@ -47,4 +48,4 @@ class Rejection:
 class Segmenter(Protocol):
     """Segment a demo into one segment per plan step, in plan order, covering every frame."""
 
-    def segment(self, demo: Demo, scene: Scene, plan: Plan) -> Segmentation | Rejection: ...
+    def segment(self, demo: DemoHeader, scene: Scene, plan: Plan) -> Segmentation | Rejection: ...

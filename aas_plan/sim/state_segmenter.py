@@ -36,10 +36,10 @@ from aas_plan.planning.result import Plan
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.confidence import with_confidence
+from aas_plan.segments.contract import Rejection
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.keyframes import jittered
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.segments.segmenter import Rejection
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.facts import SchemaFacts
