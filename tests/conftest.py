@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -22,14 +23,15 @@ def _missing(extra: str, reason: str) -> NoReturn:
     pytest.skip(f"the {extra} extra is not installed: {reason}")
 
 
-def _need_libero(reason: str) -> NoReturn:
+def need_libero(reason: str) -> NoReturn:
+    """Skip a test that needs LIBERO (fail it under `make test`)."""
     _missing("libero", reason)
 
 
 def need_extra(module: str, extra: str) -> Any:
     """Import an optional extra's module; under `make test` (AAS_REQUIRE_LIBERO=1) a missing one fails."""
     try:
-        return __import__(module)
+        return importlib.import_module(module)
     except ImportError as err:
         _missing(extra, str(err))
 
@@ -46,7 +48,7 @@ def libero_files() -> list[Path]:
     try:
         files = bddl_files()
     except LiberoNotInstalled as err:
-        _need_libero(str(err))
+        need_libero(str(err))
     assert files, "LIBERO is installed but ships no BDDL files"
     return files
 
@@ -57,7 +59,7 @@ def libero_parser() -> tuple[Callable[[str], dict[str, Any]], Callable[[str], di
     try:
         from libero.libero.envs.bddl_utils import get_problem_info, robosuite_parse_problem
     except ImportError as err:
-        _need_libero(str(err))
+        need_libero(str(err))
     return robosuite_parse_problem, get_problem_info
 
 

@@ -8,6 +8,7 @@ from typing import Any
 from xml.etree import ElementTree
 
 import pytest
+from conftest import need_extra
 
 from aas_plan import BDDLWarning, load_bddl
 from aas_plan.schema import load_catalog
@@ -42,11 +43,8 @@ def test_catalog_covers_every_category_of_the_shipped_files(libero_files: list[P
 
 @pytest.fixture(scope="module")
 def libero_objects() -> dict[str, Any]:
-    try:
-        from libero.libero.envs.objects import OBJECTS_DICT
-    except ImportError as err:
-        pytest.fail(f"LIBERO is required: {err}")
-    return dict(OBJECTS_DICT)
+    objects = need_extra("libero.libero.envs.objects", "libero")  # skipped without it, but in CI
+    return dict(objects.OBJECTS_DICT)
 
 
 def _instance(cls: Any) -> tuple[ElementTree.Element, dict[ElementTree.Element, ElementTree.Element]]:

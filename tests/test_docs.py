@@ -19,6 +19,9 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import need_libero
+
+from aas_plan.libero_paths import LiberoNotInstalled
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -43,6 +46,8 @@ def test_example_runs_and_prints_what_it_says(where: str, code: str, tmp_path: P
     try:
         with contextlib.redirect_stdout(out):
             exec(compile(code, where, "exec"), {"__name__": "__doc_example__"})
+    except LiberoNotInstalled as err:  # an example that runs LIBERO: skipped without it, but in CI
+        need_libero(str(err))
     finally:
         os.chdir(cwd)
     printed = out.getvalue().splitlines()
