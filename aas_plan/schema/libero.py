@@ -25,6 +25,27 @@ def _static(name: str, *params: str, doc: str) -> Predicate:
     return _pred(name, *params, doc=doc, static=True)
 
 
+def _states(on: str, off: str, tests: tuple[str, str], what: str) -> tuple[Predicate, Predicate]:
+    """A unit's two states as complementary predicates, each LIBERO's test of it (``tests``, as
+    LIBERO writes them); the "off" one is the closed world's (a unit its task file says nothing
+    of starts there)."""
+    test_on, test_off = (t.lower() for t in tests)
+    return (
+        _pred(
+            on, "?u:thing", sim=test_on, libero=(test_on,), complement=off, doc=f"LIBERO {tests[0]} of {what}"
+        ),
+        _pred(
+            off,
+            "?u:thing",
+            sim=test_off,
+            libero=(test_off,),
+            complement=on,
+            closed_world=True,
+            doc=f"LIBERO {tests[1]} of {what}",
+        ),
+    )
+
+
 TYPES: dict[str, str | None] = {
     "thing": None,
     "movable": "thing",
@@ -61,40 +82,8 @@ PREDICATES = (
         reading=Reading.ACCESSIBLE,
         doc="the hand can reach into ?l (no closed door in front)",
     ),
-    _pred(
-        "opened",
-        "?u:thing",
-        sim="open",
-        libero=("open",),
-        complement="closed",
-        doc="LIBERO Open of an articulated unit",
-    ),
-    _pred(
-        "closed",
-        "?u:thing",
-        sim="close",
-        libero=("close",),
-        complement="opened",
-        closed_world=True,
-        doc="LIBERO Close of an articulated unit",
-    ),
-    _pred(
-        "turned_on",
-        "?u:thing",
-        sim="turnon",
-        libero=("turnon",),
-        complement="turned_off",
-        doc="LIBERO TurnOn of a switchable fixture",
-    ),
-    _pred(
-        "turned_off",
-        "?u:thing",
-        sim="turnoff",
-        libero=("turnoff",),
-        complement="turned_on",
-        closed_world=True,
-        doc="LIBERO TurnOff of a switchable fixture",
-    ),
+    *_states("opened", "closed", ("Open", "Close"), "an articulated unit"),
+    *_states("turned_on", "turned_off", ("TurnOn", "TurnOff"), "a switchable fixture"),
     _static("support", "?l:thing", doc="things can be placed on ?l"),
     _static("container", "?r:region", doc="things can be placed in ?r"),
     _static("openable", "?u:thing", doc="?u opens and closes (a drawer, a microwave)"),
