@@ -13,7 +13,16 @@ import pytest
 from aas_plan import load_bddl
 from aas_plan.options.geometry import height_map, plan_grasp
 from aas_plan.sim import Replay
-from aas_plan.sim.mj import collision_geoms, free_joints, hand_geoms, is_hinge, is_slide, subtree
+from aas_plan.sim.mj import (
+    HAND_PREFIX,
+    body_names,
+    collision_geoms,
+    free_joints,
+    hand_geoms,
+    is_hinge,
+    is_slide,
+    subtree,
+)
 
 MODELS = Path(__file__).resolve().parent / "models"
 BOWL, PLATE, DRAWER, MICROWAVE = "akita_black_bowl_1", "plate_1", "wooden_cabinet_1_top_region", "microwave_1"
@@ -162,11 +171,7 @@ def test_a_top_down_grasp_of_the_box_without_libero(tiny: tuple[mujoco.MjModel, 
     s = _State(model)
     mujoco.mj_forward(model, s.data)
     bowl = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"{BOWL}_main")
-    hand = {
-        b
-        for b in range(model.nbody)
-        if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "").startswith("gripper0_")
-    }
+    hand = {b for b, name in enumerate(body_names(model)) if name.startswith(HAND_PREFIX)}
     center = np.array(s.data.xpos[bowl])
     hmap = height_map(model, s.data, center[:2] - 0.1, center[:2] + 0.1, collision_geoms(model, [bowl]), hand)
     grasp = plan_grasp(hmap, center, floor=0.9)

@@ -9,6 +9,7 @@ from aas_plan.domain.pddl import (
     actions_lines,
     init_lines,
     objects_lines,
+    pddl_fact,
     pddl_lit,
     pddl_params,
     predicates_lines,
@@ -21,7 +22,7 @@ from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 
 def _call(call: Call) -> str:
-    return f"({' '.join((call.name, *call.args))})"
+    return pddl_fact((call.name, *call.args))
 
 
 def _ordered(calls: list[str], indent: str) -> str:
@@ -65,7 +66,7 @@ def hddl_problem_text(domain: HTNDomain, problem: Problem) -> str:
     roots = decompose_problem(domain, problem)
     if roots is not None:
         calls = [(n.name, n.args) for n in roots]
-    network = [f"({' '.join((name, *args))})" for name, args in calls]
+    network = [pddl_fact((name, *args)) for name, args in calls]
     lines = [
         f"(define (problem {problem.name})",
         f"  (:domain {domain.name})",

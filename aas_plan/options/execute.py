@@ -130,9 +130,8 @@ class _Runner:
     def preconditions(self, step: Step) -> list[Check]:
         """A step's preconditions the sim can tell, in the precondition reading (as `verify`)."""
         op, binding = self.ground(step)
-        lits = [x for x in op.pre if x.predicate not in self.static]
-        checks = [(ground(x, binding), x.positive, True) for x in lits]
-        return [c for c in checks if self.w.facts.decides(c[0])]
+        checks = [(ground(x, binding), x.positive, True) for x in op.pre]
+        return [c for c in checks if self.w.facts.decides(c[0])]  # not the static ones
 
     def effects(self, step: Step) -> list[tuple[Fact, bool]]:
         """A step's β: its effects the sim can tell (add true, delete false)."""

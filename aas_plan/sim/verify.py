@@ -155,8 +155,8 @@ def verify(
     for i, seg in enumerate(segmentation.segments):
         op = schema.operator(seg.op)
         binding = bind(op, seg.args, problem.init, static)
-        pre_lits = [x for x in op.pre if x.predicate not in static and facts.decides(ground(x, binding))]
-        post = [(x, True) for x in op.add] + [(x, False) for x in op.delete if x.predicate not in static]
+        pre_lits = [x for x in op.pre if facts.decides(ground(x, binding))]  # not the static ones
+        post = [(x, True) for x in op.add] + [(x, False) for x in op.delete]
         post = [(x, value) for x, value in post if facts.decides(ground(x, binding))]
         replay.set_state(demo.states_at([seg.start])[0])
         pre = tuple(
