@@ -237,7 +237,8 @@ def test_plan_exit_codes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
         f"{unreachable}: no plan: goal out of reach: (turnon wooden_cabinet_1_bottom_region): "
-        "wooden_cabinet_1_bottom_region (a region) cannot be turned on or off"
+        "turn_on needs switchable(wooden_cabinet_1_bottom_region), false in this scene "
+        "(switchable: ?u turns on and off (a stove))"
     ]
     broken = tmp_path / "broken.bddl"
     broken.write_text("(define")

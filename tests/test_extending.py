@@ -47,6 +47,17 @@ def test_the_new_operator_reaches_pddl_hddl_and_both_planners() -> None:
     assert not [s for s in plan(scene).steps if s.op == "stack"]  # LIBERO's plan has no stack
 
 
+def test_a_goal_the_new_operator_cannot_reach_is_explained_from_the_domain() -> None:
+    problem = _stack_problem(load_bddl(ROOT / "bddl" / "tabletop_bowl_on_plate.bddl"))
+    onto_table = dataclasses.replace(problem, goal=(("stacked", BOWL, "main_table"),))
+    result = plan(onto_table, domain=STACK_DOMAIN)
+    assert not result and result.reason == "goal out of reach"
+    assert result.blocked == (
+        "stacked(akita_black_bowl_1, main_table): stack takes a movable as ?b, and main_table is a fixture",
+    )
+    assert plan(problem).blocked == ("stacked(akita_black_bowl_1, plate_1): no action makes stacked true",)
+
+
 def test_the_new_predicate_is_verified_and_segmented_on_replayed_states(generated: dict[str, Any]) -> None:
     bddl, report = generated["bowl"]
     scene = load_bddl(bddl)

@@ -229,7 +229,10 @@ def test_no_plan_names_the_blocked_goal() -> None:
     result = plan(_bundled("kitchen_moka_pot_on_stove.bddl", "(Turnon flat_stove_1)", "(Turnon moka_pot_1)"))
     assert isinstance(result, NoPlan) and not result
     assert result.reason == "goal out of reach"
-    assert result.blocked == ("(turnon moka_pot_1): moka_pot_1 (an object) cannot be turned on or off",)
+    assert result.blocked == (
+        "(turnon moka_pot_1): turn_on needs switchable(moka_pot_1), false in this scene "
+        "(switchable: ?u turns on and off (a stove))",
+    )
 
     result = plan(
         _bundled(
@@ -240,14 +243,18 @@ def test_no_plan_names_the_blocked_goal() -> None:
     )
     assert isinstance(result, NoPlan)
     assert result.blocked == (
-        "(in akita_black_bowl_1 plate_1): plate_1 (an object) is not a container things can be put in",
+        "(in akita_black_bowl_1 plate_1): place_in takes a region as ?c, and plate_1 is a movable",
     )
 
     result = plan(
         _bundled("tabletop_bowl_on_plate.bddl", "(On akita_black_bowl_1 main_table_bowl_region)\n", "")
     )
     assert isinstance(result, NoPlan)
-    assert "has no initial place in :init" in result.blocked[0]
+    assert result.blocked == (
+        "(on akita_black_bowl_1 plate_1): place_on needs grasped(akita_black_bowl_1), out of reach: "
+        "pick needs at(akita_black_bowl_1, ?l) for some ?l, and none is reachable; "
+        "push takes a region as ?t, and plate_1 is a movable",
+    )
 
     result = plan(
         _bundled(
@@ -256,7 +263,11 @@ def test_no_plan_names_the_blocked_goal() -> None:
             "(Close wooden_cabinet_1_top_side)",
         )
     )
-    assert isinstance(result, NoPlan) and "does not open or close" in result.blocked[0]
+    assert isinstance(result, NoPlan)
+    assert result.blocked == (
+        "(close wooden_cabinet_1_top_side): close needs openable(wooden_cabinet_1_top_side), false in "
+        "this scene (openable: ?u opens and closes (a drawer, a microwave))",
+    )
 
 
 def test_no_plan_when_the_search_space_is_exhausted() -> None:
