@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from aas_plan.schema.libero import LIBERO_SCHEMA
+from aas_plan.schema.domain import Domain
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.sim.demos import Demo, DemoFile, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import recording_env
@@ -74,10 +75,12 @@ def _second_attempt(width: int) -> list[np.ndarray]:
     )
 
 
-def _grasp_closes(actions: np.ndarray, truth: Segmentation) -> list[int]:
-    """Per grasping step (its operator adds the schema's `holding`), the first frame inside its segment where
-    the gripper command turns to closing, when a second attempt fits after it inside the step."""
-    grasping = {op.name for op in LIBERO_SCHEMA.operators if not LIBERO_SCHEMA.lets_go(op)}
+def _grasp_closes(actions: np.ndarray, truth: Segmentation, domain: Domain) -> list[int]:
+    """Per grasping step (its operator adds the domain's `holding`), the first frame inside its
+    segment where the gripper command turns to closing, when a second attempt fits after it
+    inside the step."""
+    schema = domain.schema
+    grasping = {op.name for op in schema.operators if not schema.lets_go(op)}
     grip = actions[:, -1]
     out = []
     for seg in truth.segments:
@@ -91,10 +94,13 @@ def _grasp_closes(actions: np.ndarray, truth: Segmentation) -> list[int]:
     return out
 
 
-def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np.ndarray, np.ndarray]:
+def retime(
+    actions: np.ndarray, truth: Segmentation, timing: Timing, domain: Domain = LIBERO_DOMAIN
+) -> tuple[np.ndarray, np.ndarray]:
     """The retimed ``actions`` (those between a demo's frames: one fewer than its frames) and, for
     each recorded frame, the retimed frame it now is (a segment starting at frame ``s`` starts at
-    ``index[s]``; the last frame, after the last action, is ``index[-1]``)."""
+    ``index[s]``; the last frame, after the last action, is ``index[-1]``). Second attempts go
+    into the steps whose ``domain`` operator ends holding something."""
     actions = np.asarray(actions, dtype=float)
     rng = np.random.default_rng(timing.seed)
     inserted: dict[int, list[np.ndarray]] = {}  # recorded frame -> actions put in before it
@@ -113,7 +119,7 @@ def retime(actions: np.ndarray, truth: Segmentation, timing: Timing) -> tuple[np
         hold = np.zeros(actions.shape[1])
         hold[MOTION.stop :] = actions[at - 1][MOTION.stop :] if at else actions[at][MOTION.stop :]
         inserted.setdefault(at, []).extend([hold] * int(rng.integers(low, high + 1)))
-    grasps = _grasp_closes(actions, truth)
+    grasps = _grasp_closes(actions, truth, domain)
     for at in rng.permutation(grasps)[: timing.regrasps]:
         inserted.setdefault(int(at), []).extend(_second_attempt(actions.shape[1]))
     out: list[np.ndarray] = []
@@ -184,7 +190,12 @@ def _bddl(demos: DemoFile) -> Iterator[str]:
         yield str(path)
 
 
-def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], timing: Timing) -> RetimeReport:
+def retime_file(
+    source: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    timing: Timing,
+    domain: Domain = LIBERO_DOMAIN,
+) -> RetimeReport:
     """Retime every demo of a generated file (each needs its ``segmentation``), re-simulate it, and
     write the ones LIBERO still judges a success to ``out`` with the ground truth carried along
     (``segmentation``) and the timing used (``timing``)."""
@@ -205,7 +216,7 @@ def retime_file(source: str | os.PathLike[str], out: str | os.PathLike[str], tim
                     step_timing = replace(timing, seed=timing.seed + k)
                     # the last recorded action follows the last frame (zeros): the T - 1 before it move
                     recorded = np.asarray(demo.dataset("actions"))[:-1]
-                    actions, index = retime(recorded, truth, step_timing)
+                    actions, index = retime(recorded, truth, step_timing, domain)
                     states, success = resimulate(env, demo, actions)
                     if not success:
                         dropped.append(f"{demo.demo_id}: LIBERO's check fails after retiming")
