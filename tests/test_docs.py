@@ -2,9 +2,10 @@
 
 Every ```python block runs and prints what its comments say; a ```py block is an illustration
 that needs data the docs cannot ship (a recorded demo file) and is exercised by the tests named in
-it instead. Every ```console block is a shell session of ``$ aas-plan …`` commands, run in order in
-one scratch folder holding this repository's ``bddl/``; each must exit 0 and print the lines shown
-(a line ``…`` stands for any lines, a ``…`` within a line for any text). A ```sh block is a
+it instead. Every ```console block is a shell session of ``$ aas-plan …`` commands, run in order
+(through the CLI's ``main``) in one scratch folder holding this repository's ``bddl/``; each must
+exit 0 and print the lines shown (a line ``…`` stands for any lines, a ``…`` within a line for any
+text). A ```sh block is a
 usage synopsis with placeholders (``FILE.bddl``); docs/cli.md runs every subcommand for real."""
 
 from __future__ import annotations
@@ -14,8 +15,6 @@ import io
 import os
 import re
 import shlex
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -89,21 +88,26 @@ PAGES = [p for p in DOCS if CONSOLE.search(p.read_text())]
 @pytest.mark.libero
 @pytest.mark.parametrize("page", PAGES, ids=[p.name for p in PAGES])
 def test_console_session_runs_and_prints_what_it_shows(
-    page: Path, libero_files: list[Path], tmp_path: Path
+    page: Path,
+    libero_files: list[Path],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
+    """Each command runs through the CLI's `main` in this process (the installed entry point
+    itself is run by test_cli's ``python -m aas_plan``): what a shell would print, without
+    starting Python, LIBERO and UP again for every line of the page."""
+    from aas_plan.cli import main
+
     (tmp_path / "bddl").symlink_to(ROOT / "bddl")
+    monkeypatch.chdir(tmp_path)
     for command, want in _session(page):
         argv = shlex.split(command)
         assert argv[0] == "aas-plan", f"{page.name}: only aas-plan commands can be shown: {command}"
-        done = subprocess.run(
-            [sys.executable, "-m", "aas_plan.cli", *argv[1:]],
-            cwd=tmp_path,
-            capture_output=True,
-            text=True,
-            timeout=600,
-        )
-        assert done.returncode == 0, (command, done.stderr[-2000:])
-        got = done.stdout.splitlines()
+        code = main(argv[1:])
+        out, err = capsys.readouterr()
+        assert code == 0, (command, err[-2000:])
+        got = out.splitlines()
         assert _matches(got, want), (command, "\n".join(got))
 
 

@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -77,7 +78,7 @@ def _states(env: Any, scene: Scene, rng: np.random.Generator) -> Iterator[np.nda
                 yield state
     for j in range(model.njnt):
         if (
-            model.jnt_type[j] in (2, 3)
+            model.jnt_type[j] in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)
             and model.jnt_limited[j]
             and not model.joint(j).name.startswith("robot0")
         ):

@@ -10,6 +10,18 @@ import numpy as np
 from aas_plan.options.control import (
     CLOSE,
     OPEN,
+    STEP_CAREFUL,
+    STEP_SLOW,
+    STEP_STEADY,
+    TOL_ALIGN,
+    TOL_CONTACT,
+    TOL_FREE,
+    TOL_HOME,
+    TOL_HOVER,
+    TOL_LINE_UP,
+    TOL_PRESS,
+    TOL_SEAT,
+    TOL_TOUCH,
     Action,
     axis_rotation,
     hold,
@@ -26,14 +38,33 @@ from aas_plan.options.world import World
 from aas_plan.sim.mj import free_joints, is_hinge, is_slide, subtree
 
 PAST, PAST_ANGLE = 0.03, 0.25  # drive a slide (m) or hinge (rad) this far past LIBERO's threshold
+JOINT_MARGIN = 1e-3  # a clipped goal stays this far (m or rad) inside the joint's range
 TWIST_STEPS = 45  # frames a knob's twist may take
 SWEEP = 6  # steps of a door's sweep round its hinge
+SWEEP_START = 0.1  # the sweep's first step takes the door this share of its turn
 PULL = 0.7  # a hinged door is pulled this share of the way open by its handle, then pushed
+DOOR_STEP = 0.08  # a pulled door is carried round in steps of about this much (rad)
+DOOR_REACH = 0.8  # a door is pushed round at this share of its free edge's distance from the hinge
+DOOR_AHEAD = 0.05  # the pushing fingers stand this far (m) behind the door's face, on the side it leaves
+DOOR_OVER = 0.03  # and come in with their tips this far (m) above the door's top
+HANDLE_DEPTH = 0.008  # geoms within this (m) of the furthest count as the handle
+HANDLE_BACK = 0.10  # a hand taking a handle head-on lines up this far (m) back from it along its approach
+HANDLE_RISE = 0.05  # first rising to this far (m) above the handle
+HANDLE_LEAVE = 0.06  # and backs off this far (m) out along the pull after letting go
 LEANS = (0.0, 0.26, -0.26, 0.52, -0.52)  # how far (rad) a pushing hand may lean off the vertical
 PITCHES = (0.0, 0.35, 0.7)  # how far (rad) a hand taking a handle head-on may tip down over it
 DRAG_TILT = 0.5  # a hand dragging a handle it cannot take leans out this much (rad) off the vertical
 DRAG_PRESS = 0.04  # and is sent this far (m) below the handle's top: pressed on it, friction pulls
+DRAG_OVER = 0.025  # it comes over the handle this far (m) above its top
+DRAG_FRONT, DRAG_ABOVE = 0.12, 0.1  # from this far (m) out in front of it, first this far (m) higher
+DRAG_EXTRA = 0.02  # it drags the handle this much (m) further than the joint's travel
+DRAG_RISE = 0.06  # then rises this far (m)
 PUSH_CLEARANCE = 0.005  # the arm keeps this far from all but the moving part while it pushes (m)
+PUSH_STANDOFF = 0.035  # a drawer's push starts this far (m) out from its front (and covers it again)
+PUSH_HEIGHT = 0.006  # with the grip site this far (m) above the front's lowest point
+PUSH_OVER = 0.10  # coming down from this far (m) above the start
+PUSH_SHORT = 0.015  # the push's path is checked this far (m) short of its end
+PUSH_BACK, PUSH_LIFT = 0.04, 0.03  # after the push the hand backs this far out (m) and rises this far (m)
 
 
 def _goal_q(w: World, unit: str, joint: int, test: str, clip: bool = True) -> float:
@@ -45,7 +76,7 @@ def _goal_q(w: World, unit: str, joint: int, test: str, clip: bool = True) -> fl
     beyond = -past if threshold.op.startswith("<") else past
     if not clip:
         return float(threshold.value + beyond)
-    return float(np.clip(threshold.value + beyond, low + 1e-3, high - 1e-3))
+    return float(np.clip(threshold.value + beyond, low + JOINT_MARGIN, high - JOINT_MARGIN))
 
 
 def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
@@ -53,7 +84,7 @@ def _handle(w: World, joint: int, direction: np.ndarray) -> np.ndarray:
     m, d = w.model, w.data
     geoms = w.part_geoms(joint)
     reach = np.array([(geom_points(m, d, [g]) @ direction).max() for g in geoms])
-    handle: np.ndarray = geoms[reach > reach.max() - 0.008]
+    handle: np.ndarray = geoms[reach > reach.max() - HANDLE_DEPTH]
     return handle
 
 
@@ -94,7 +125,7 @@ def _handle_frame(
         for frame in frames:
             tried.append(frame)
             probe = w.probe_now()
-            back = centre - frame[:, 2] * 0.10
+            back = centre - frame[:, 2] * HANDLE_BACK
             q = w.solve(back, frame)
             for k in range(1, 6):  # in to the handle: only the handle may be touched
                 if q is None or any(t.other_geom not in handle for t in probe.touches(q)):
@@ -131,29 +162,31 @@ def _slide(w: World, unit: str, opening: bool) -> Iterator[Action]:
         if facing is None:
             yield from _drag(w, out, pts, travel)
             return
-        yield from rise_to(w.arm, centre[2] + 0.05, arm.yaw, OPEN)
-        yield from move(arm, centre - facing[:, 2] * 0.10, facing, OPEN, tol=0.012)
-        yield from move(arm, centre, facing, OPEN, tol=0.005, max_step=0.03)
+        yield from rise_to(w.arm, centre[2] + HANDLE_RISE, arm.yaw, OPEN)
+        yield from move(arm, centre - facing[:, 2] * HANDLE_BACK, facing, OPEN, tol=TOL_LINE_UP)
+        yield from move(arm, centre, facing, OPEN, tol=TOL_SEAT, max_step=STEP_CAREFUL)
         yield from hold(arm, centre, facing, CLOSE, 8)
-        yield from move(arm, centre + out * travel, facing, CLOSE, tol=0.006, max_step=0.04)
+        yield from move(arm, centre + out * travel, facing, CLOSE, tol=TOL_CONTACT, max_step=STEP_STEADY)
         yield from hold(arm, arm.pos, facing, OPEN, 6)
-        yield from move(arm, arm.pos + out * 0.06, facing, OPEN, tol=0.015)
+        yield from move(arm, arm.pos + out * HANDLE_LEAVE, facing, OPEN, tol=TOL_HOVER)
         # back toward the reset posture: the head-on grasp leaves the joints far from it
         down = nearest_yaw(float(np.arctan2(out[1], out[0])), arm.yaw, arm)
-        yield from move(arm, w.home, down, OPEN, tol=0.05, max_steps=25)
+        yield from move(arm, w.home, down, OPEN, tol=TOL_HOME, max_steps=25)
     else:
         front = float((pts @ out).max())
-        start = centre + out * (front - float(centre @ out) + 0.035)
-        start[2] = pts[:, 2].min() + 0.006
-        end = start - out * (travel + 0.035)
-        over = np.array([*start[:2], start[2] + 0.10])
+        start = centre + out * (front - float(centre @ out) + PUSH_STANDOFF)
+        start[2] = pts[:, 2].min() + PUSH_HEIGHT
+        end = start - out * (travel + PUSH_STANDOFF)
+        over = np.array([*start[:2], start[2] + PUSH_OVER])
         # checked short of the end, where the fingers come to the cabinet's face with the front
-        frame = _push_frame(w, joint, out, [over, start, end + out * 0.015])
+        frame = _push_frame(w, joint, out, [over, start, end + out * PUSH_SHORT])
         yield from rise_to(w.arm, over[2], frame, CLOSE)
-        yield from move(arm, over, frame, CLOSE, tol=0.012)
-        yield from move(arm, start, frame, CLOSE, tol=0.008, max_step=0.04)
-        yield from move(arm, end, frame, CLOSE, tol=0.006, max_step=0.04)
-        yield from move(arm, arm.pos + out * 0.04 + np.array([0, 0, 0.03]), frame, CLOSE, tol=0.015)
+        yield from move(arm, over, frame, CLOSE, tol=TOL_LINE_UP)
+        yield from move(arm, start, frame, CLOSE, tol=TOL_TOUCH, max_step=STEP_STEADY)
+        yield from move(arm, end, frame, CLOSE, tol=TOL_CONTACT, max_step=STEP_STEADY)
+        yield from move(
+            arm, arm.pos + out * PUSH_BACK + np.array([0, 0, PUSH_LIFT]), frame, CLOSE, tol=TOL_HOVER
+        )
 
 
 def _drag(w: World, out: np.ndarray, handle: np.ndarray, travel: float) -> Iterator[Action]:
@@ -168,18 +201,24 @@ def _drag(w: World, out: np.ndarray, handle: np.ndarray, travel: float) -> Itera
     leans = [axis_rotation(along / np.linalg.norm(along), a) @ down for a in (DRAG_TILT, -DRAG_TILT)]
     frame = min(leans, key=lambda f: float(f[:, 2] @ out))
     top = float(handle[:, 2].max())
-    over = np.array([*((handle.min(0) + handle.max(0)) / 2)[:2], top + 0.025])
-    front = over + out * 0.12
-    yield from rise_to(arm, front[2] + 0.1, frame, CLOSE)
-    yield from move(arm, front + np.array([0.0, 0.0, 0.1]), frame, CLOSE, tol=0.012)
-    yield from move(arm, front, frame, CLOSE, tol=0.01)
-    yield from move(arm, over, frame, CLOSE, tol=0.006, max_step=0.02)
+    over = np.array([*((handle.min(0) + handle.max(0)) / 2)[:2], top + DRAG_OVER])
+    front = over + out * DRAG_FRONT
+    yield from rise_to(arm, front[2] + DRAG_ABOVE, frame, CLOSE)
+    yield from move(arm, front + np.array([0.0, 0.0, DRAG_ABOVE]), frame, CLOSE, tol=TOL_LINE_UP)
+    yield from move(arm, front, frame, CLOSE, tol=TOL_ALIGN)
+    yield from move(arm, over, frame, CLOSE, tol=TOL_CONTACT, max_step=STEP_SLOW)
     pressed = np.array([*over[:2], top - DRAG_PRESS])
-    yield from move(arm, pressed, frame, CLOSE, tol=0.004, max_step=0.02)
+    yield from move(arm, pressed, frame, CLOSE, tol=TOL_PRESS, max_step=STEP_SLOW)
     yield from move(
-        arm, pressed + out * (travel + 0.02), frame, CLOSE, tol=0.006, max_step=0.02, max_steps=80
+        arm,
+        pressed + out * (travel + DRAG_EXTRA),
+        frame,
+        CLOSE,
+        tol=TOL_CONTACT,
+        max_step=STEP_SLOW,
+        max_steps=80,
     )
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.06]), frame, CLOSE, tol=0.015)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, DRAG_RISE]), frame, CLOSE, tol=TOL_HOVER)
 
 
 def _push_frame(w: World, joint: int, out: np.ndarray, way: list[np.ndarray]) -> np.ndarray:
@@ -258,13 +297,13 @@ def _pull_open(w: World, joint: int, goal: float) -> Generator[Action, None, boo
     start = arm.pos
     rel = start[:2] - hinge
     radius, angle0, yaw0 = float(np.linalg.norm(rel)), float(np.arctan2(rel[1], rel[0])), arm.yaw
-    steps = max(int(abs(turn) / 0.08), 1)
+    steps = max(int(abs(turn) / DOOR_STEP), 1)
     for frac in np.linspace(1.0 / steps, 1.0, steps):
         angle = angle0 + turn * frac
         target = np.array([*(hinge + radius * np.array([np.cos(angle), np.sin(angle)])), start[2]])
-        yield from move(arm, target, yaw0 + turn * frac, CLOSE, tol=0.008, max_steps=6)
+        yield from move(arm, target, yaw0 + turn * frac, CLOSE, tol=TOL_TOUCH, max_steps=6)
     yield from hold(arm, arm.pos, arm.yaw, OPEN, 6)
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), arm.yaw, OPEN, tol=TOL_FREE)
     return True
 
 
@@ -274,24 +313,26 @@ def _push_round(w: World, joint: int, goal: float) -> Iterator[Action]:
     arm = w.arm
     hinge, tip, turn = _door(w, joint, goal)
     pts = geom_points(w.model, w.data, w.part_geoms(joint))
-    radius = float(np.linalg.norm(tip)) * 0.8
+    radius = float(np.linalg.norm(tip)) * DOOR_REACH
     angle0 = float(np.arctan2(tip[1], tip[0]))
     z = float(pts[:, 2].min() + 0.5 * np.ptp(pts[:, 2]))
-    ahead = -np.sign(turn) * 0.05  # stand behind the door's face, on the side it must move from
+    ahead = -np.sign(turn) * DOOR_AHEAD  # stand behind the door's face, on the side it must move from
 
     def at(angle: float, offset: float) -> np.ndarray:
         r = np.array([np.cos(angle), np.sin(angle)])
         return np.array([*(hinge + radius * r + offset * np.array([-r[1], r[0]])), z])
 
     yaw = nearest_yaw(angle0, arm.yaw, arm)
-    over = np.array([0.0, 0.0, float(pts[:, 2].max()) + 0.03 - z])  # fingertips clear of the door's top
+    over = np.array([0.0, 0.0, float(pts[:, 2].max()) + DOOR_OVER - z])  # fingertips clear of the door's top
     yield from rise_to(w.arm, z + over[2], yaw, CLOSE)
-    yield from move(arm, at(angle0, ahead) + over, yaw, CLOSE, tol=0.015)
-    yield from move(arm, at(angle0, ahead), yaw, CLOSE, tol=0.01)
-    for frac in np.linspace(0.1, 1.0, SWEEP):
+    yield from move(arm, at(angle0, ahead) + over, yaw, CLOSE, tol=TOL_HOVER)
+    yield from move(arm, at(angle0, ahead), yaw, CLOSE, tol=TOL_ALIGN)
+    for frac in np.linspace(SWEEP_START, 1.0, SWEEP):
         angle = angle0 + turn * frac
-        yield from move(arm, at(angle, 0.0), nearest_yaw(angle, arm.yaw, arm), CLOSE, tol=0.012, max_steps=8)
-    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, CLOSE, tol=0.02)
+        yield from move(
+            arm, at(angle, 0.0), nearest_yaw(angle, arm.yaw, arm), CLOSE, tol=TOL_LINE_UP, max_steps=8
+        )
+    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, CLOSE, tol=TOL_FREE)
 
 
 def _swing(w: World, unit: str, opening: bool) -> Iterator[Action]:
@@ -324,9 +365,9 @@ def _turn(w: World, unit: str, on: bool) -> Iterator[Action]:
     goal = _goal_q(w, unit, joint, "turnon" if on else "turnoff", clip=False)
     yield from pinch(w, knob, np.array(w.data.xanchor[joint]))
     twist = _yaw_change(w, joint, goal)
-    yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=0.01, max_steps=TWIST_STEPS)
+    yield from move(arm, arm.pos, arm.yaw + twist, CLOSE, tol=TOL_ALIGN, max_steps=TWIST_STEPS)
     yield from hold(arm, arm.pos, arm.yaw, OPEN, 5)
-    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, OPEN, tol=0.02)
+    yield from move(arm, arm.pos + np.array([0, 0, RETREAT]), arm.yaw, OPEN, tol=TOL_FREE)
 
 
 def turn_on(w: World, unit: str, *_: str) -> Iterator[Action]:

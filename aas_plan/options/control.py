@@ -23,6 +23,28 @@ GAIN, ROT_GAIN = 2.0, 1.5
 #: the elbow counts as stretched within ``STRETCHED`` of the limit.
 STRETCHED, BENT, UNSTRETCH_PITCH, UNSTRETCH_STEPS, PULL_BACK = 0.15, 0.4, 0.3, 20, 0.03
 
+#: How near (m) a `move` must bring the grip site before it ends, coarse to fine: on the way
+#: home, through free space, hovering over a target, lining up with it, aligned, touching, in
+#: contact, seated, pressed, pinched. The policies pick a tier by name.
+TOL_HOME, TOL_FREE, TOL_HOVER, TOL_LINE_UP, TOL_ALIGN = 0.05, 0.02, 0.015, 0.012, 0.01
+TOL_TOUCH, TOL_CONTACT, TOL_SEAT, TOL_PRESS, TOL_PINCH = 0.008, 0.006, 0.005, 0.004, 0.003
+#: How far (rad) from the target's orientation a move may end.
+TOL_ANGLE = 0.05
+#: The largest offset (m) one action may ask for: free motion, steady (sliding, dragging),
+#: careful (near contact), slow (holding a pose, pressing), creeping (the fingers' own moves).
+STEP_FREE, STEP_STEADY, STEP_CAREFUL, STEP_SLOW, STEP_CREEP = 0.05, 0.04, 0.03, 0.02, 0.01
+#: The largest turn (rad) one action may ask for.
+MAX_TURN = 0.4
+#: A grip site that moves less than ``STILL`` (m) in a step is at rest; one that has moved less
+#: than it over ``STALL_WINDOW`` steps, turning less than ``STALL_TURN`` (rad), is stalled.
+STILL, STALL_WINDOW, STALL_TURN = 0.002, 6, 0.01
+#: A wrist turn keeps the last joint this far (rad) inside its range.
+WRIST_MARGIN = 0.15
+#: `rise_to` rises only from more than this (m) below the height asked for.
+RISE_SLACK = 0.01
+#: The fingers count as at the opening asked for within this (m).
+OPENING_TOL = 0.002
+
 Action = np.ndarray
 
 
@@ -121,7 +143,12 @@ class Arm:
         return float((q1 - q2) / 2)
 
     def action(
-        self, target: np.ndarray, yaw: Orientation, grip: float, max_step: float = 0.05, max_turn: float = 0.4
+        self,
+        target: np.ndarray,
+        yaw: Orientation,
+        grip: float,
+        max_step: float = STEP_FREE,
+        max_turn: float = MAX_TURN,
     ) -> Action:
         """One OSC_POSE action toward ``target`` (grip-site position) pointing down at ``yaw``."""
         delta = GAIN * (np.asarray(target, dtype=float) - self.pos)
@@ -155,7 +182,8 @@ def nearest_yaw(yaw: float, current: float, arm: Arm | None = None, then: float 
     if arm is not None and arm.wrist_qpos >= 0:
         q = float(arm.data.qpos[arm.wrist_qpos])
         low, high = arm.wrist_range
-        inside = [t for t in turns if all(low + 0.15 < q - t - u < high - 0.15 for u in (0.0, then))]
+        margin = WRIST_MARGIN
+        inside = [t for t in turns if all(low + margin < q - t - u < high - margin for u in (0.0, then))]
         turns = inside or [max(turns, key=lambda t: min(q - t - low, high - q + t))]
     return current + min(turns, key=abs)
 
@@ -165,8 +193,8 @@ def move(
     target: np.ndarray,
     yaw: Orientation,
     grip: float,
-    tol: float = 0.008,
-    max_step: float = 0.05,
+    tol: float = TOL_TOUCH,
+    max_step: float = STEP_FREE,
     max_steps: int = 60,
     settle: bool = False,
 ) -> Iterator[Action]:
@@ -183,10 +211,15 @@ def move(
             angles.clear()
         dist, angle = arm.error(target, yaw)
         pos = arm.pos
-        moving = bool(trail) and float(np.linalg.norm(pos - trail[-1])) > 0.002
-        if dist < tol and angle < 0.05 and not (settle and moving):
+        moving = bool(trail) and float(np.linalg.norm(pos - trail[-1])) > STILL
+        if dist < tol and angle < TOL_ANGLE and not (settle and moving):
             return
-        if len(trail) >= 6 and float(np.linalg.norm(pos - trail[-6])) < 0.002 and angles[-6] - angle < 0.01:
+        back = -STALL_WINDOW
+        if (
+            len(trail) >= STALL_WINDOW
+            and float(np.linalg.norm(pos - trail[back])) < STILL
+            and angles[back] - angle < STALL_TURN
+        ):
             return  # stalled: blocked by contact (or at a pose it cannot reach)
         trail.append(pos)
         angles.append(angle)
@@ -203,19 +236,19 @@ def unstretch(arm: Arm, grip: float) -> Iterator[Action]:
     for _ in range(UNSTRETCH_STEPS):
         if not arm.stretched(BENT):
             return
-        yield arm.action(hold, pitched, grip, 0.02)
+        yield arm.action(hold, pitched, grip, STEP_SLOW)
 
 
 def rise_to(arm: Arm, z: float, yaw: Orientation, grip: float) -> Iterator[Action]:
     """Go straight up to height ``z`` if the grip site is below it."""
-    if arm.pos[2] < z - 0.01:
-        yield from move(arm, np.array([*arm.pos[:2], z]), yaw, grip, tol=0.015)
+    if arm.pos[2] < z - RISE_SLACK:
+        yield from move(arm, np.array([*arm.pos[:2], z]), yaw, grip, tol=TOL_HOVER)
 
 
 def hold(arm: Arm, target: np.ndarray, yaw: Orientation, grip: float, steps: int) -> Iterator[Action]:
     """Keep the pose for ``steps`` steps while the gripper does ``grip``."""
     for _ in range(steps):
-        yield arm.action(target, yaw, grip, 0.02)
+        yield arm.action(target, yaw, grip, STEP_SLOW)
 
 
 def set_opening(
@@ -224,6 +257,6 @@ def set_opening(
     """Bring the fingers to ``half`` opening (each finger's distance from the centre)."""
     for _ in range(max_steps):
         err = arm.half_opening - half
-        if abs(err) < 0.002:
+        if abs(err) < OPENING_TOL:
             return
-        yield arm.action(target, yaw, CLOSE if err > 0 else OPEN, 0.01)
+        yield arm.action(target, yaw, CLOSE if err > 0 else OPEN, STEP_CREEP)

@@ -27,6 +27,19 @@ CLEARANCE = 0.006  # kept between a finger and anything it must pass
 PER_YAW = 3  # grasp candidates kept per yaw
 SQUARE = 0.02  # score per radian a pinch closes off square to an elongated object's sides
 SPREAD = 0.015  # at least this far apart (m)
+YAW_STEPS = 12  # yaws tried over a half turn when none are given
+MAP_CELL = 0.004  # a height map's cell size (m)
+RAY_TOP = 2.5  # rays down start this high (m), over everything in a scene
+MAX_DEPTH = 0.03  # a pinch holds at most this far (m) below the object's top
+MIN_DEPTH = 0.005  # and at least this far
+DEPTH_CAP = 0.025  # a pinch deeper than this (m) scores no better
+DEPTH_SCORE = 10  # score per metre of depth (up to ``DEPTH_CAP``)
+TURN_SCORE = 0.01  # score per radian of wrist turn off the preferred yaw
+#: Between the fingers the object is sampled every ``BETWEEN_STEP`` (m), from ``BETWEEN_START``
+#: inside one finger's face to ``BETWEEN_END`` inside the other's.
+BETWEEN_START, BETWEEN_END, BETWEEN_STEP = 0.008, 0.007, 0.003
+GROUND_GAP = 0.003  # the fingertips and the hand stay this far (m) above what lies under them
+GRASPED_ABOVE = 0.003  # a sample counts as grasped where the object stands this far (m) over the grip site
 #: The geom groups `mujoco.mj_ray` sees: the colliding one only.
 _RAY_GROUPS = np.array([g == COLLIDING for g in range(mujoco.mjNGROUP)], dtype=np.uint8)
 #: A group no ray sees, where `rays` puts the geoms it ignores for a while.
@@ -112,8 +125,8 @@ def height_map(
     hi: np.ndarray,
     mine: Collection[int],
     ignore: Collection[int],
-    step: float = 0.004,
-    top: float = 2.5,
+    step: float = MAP_CELL,
+    top: float = RAY_TOP,
 ) -> HeightMap:
     """Cast rays straight down over the box ``lo``–``hi`` (xy); geoms on bodies in ``ignore`` (the
     robot, a held object) are looked through. ``mine`` marks the geoms whose surface we want to know."""
@@ -133,7 +146,7 @@ def floor_map(
     hi: np.ndarray,
     ignore: Collection[int],
     level: float,
-    step: float = 0.004,
+    step: float = MAP_CELL,
 ) -> HeightMap:
     """What a thing let down from height ``level`` would come down on, under whatever is above
     it (a shelf's layer, the microwave's cavity, a drawer under the handles above it): rays down
@@ -238,7 +251,7 @@ def plan_grasp(
     center: np.ndarray,
     floor: float,
     prefer_yaw: float = 0.0,
-    max_depth: float = 0.03,
+    max_depth: float = MAX_DEPTH,
     half_open: float = HALF_OPEN,
     yaws: Sequence[float] | None = None,
     clearance: float = CLEARANCE,
@@ -291,7 +304,7 @@ def grasp_candidates(
     center: np.ndarray,
     floor: float,
     prefer_yaw: float = 0.0,
-    max_depth: float = 0.03,
+    max_depth: float = MAX_DEPTH,
     openings: Sequence[float] = (HALF_OPEN,),
     yaws: Sequence[float] | None = None,
     clearance: float = CLEARANCE,
@@ -314,14 +327,15 @@ def grasp_candidates(
     off = np.linalg.norm(candidates - center[:2], axis=1)
     axis, skew = _principal_axis(candidates)
     found: list[Grasp] = []
-    for yaw in yaws if yaws is not None else np.arange(12) * np.pi / 12:
+    for yaw in yaws if yaws is not None else np.arange(YAW_STEPS) * np.pi / YAW_STEPS:
         d = np.array([np.cos(yaw), np.sin(yaw)])
         _, hand_max = rect_max(hmap, float(yaw), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
         _, pad_max = rect_max(hmap, float(yaw), FINGER_DEPTH / 2 + clearance, FINGER_WIDTH + clearance)
         hand_top = hand_max(candidates)
         turn = abs((yaw - prefer_yaw + np.pi / 2) % np.pi - np.pi / 2)
         for half_open in openings:
-            s = np.arange(-half_open + 0.008, half_open - 0.007, 0.003)  # between the fingers
+            # between the fingers
+            s = np.arange(-half_open + BETWEEN_START, half_open - BETWEEN_END, BETWEEN_STEP)
             between = (candidates[:, None, :] + s[None, :, None] * d).reshape(-1, 2)
             h_between = hmap.at(between).reshape(len(candidates), len(s))
             m_between = hmap.mine_at(between).reshape(len(candidates), len(s))
@@ -333,11 +347,15 @@ def grasp_candidates(
             # grip site height: max_depth below the object's top, but fingertips stay above the
             # pads' ground and the hand stays above whatever lies under it
             z = np.maximum.reduce(
-                [obj_top - max_depth, pad_top + TIP_BELOW_SITE + 0.003, hand_top - HAND_ABOVE_SITE + 0.003]
+                [
+                    obj_top - max_depth,
+                    pad_top + TIP_BELOW_SITE + GROUND_GAP,
+                    hand_top - HAND_ABOVE_SITE + GROUND_GAP,
+                ]
             )
             depth = obj_top - z
-            grasped = (m_between & (h_between > z[:, None] + 0.003)).sum(1)
-            ok = (depth > 0.005) & (grasped > 0)
+            grasped = (m_between & (h_between > z[:, None] + GRASPED_ABOVE)).sum(1)
+            ok = (depth > MIN_DEPTH) & (grasped > 0)
             if not ok.any():
                 continue
             inside = m_between & (h_between > z[:, None])
@@ -346,7 +364,9 @@ def grasp_candidates(
             square = SQUARE * skew * abs((yaw - axis + np.pi / 4) % (np.pi / 2) - np.pi / 4)
             # (and open wide on the way down: a narrower opening is for where a wide one misses)
             centred = off if outward else -off
-            quality = 10 * np.minimum(depth, 0.025) + centred - square - 0.01 * turn + half_open
+            quality = (
+                DEPTH_SCORE * np.minimum(depth, DEPTH_CAP) + centred - square - TURN_SCORE * turn + half_open
+            )
             score = np.where(ok, quality, -np.inf)
             taken: list[np.ndarray] = []
             for i in np.argsort(-score):

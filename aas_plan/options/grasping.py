@@ -13,6 +13,9 @@ import numpy as np
 from aas_plan.options.control import (
     CLOSE,
     OPEN,
+    TOL_CONTACT,
+    TOL_HOVER,
+    TOL_SEAT,
     Action,
     axis_rotation,
     hold,
@@ -25,6 +28,8 @@ from aas_plan.options.control import (
 from aas_plan.options.geometry import (
     CLEARANCE,
     HAND_ABOVE_SITE,
+    MAP_CELL,
+    RAY_TOP,
     Grasp,
     bite,
     geom_points,
@@ -44,6 +49,15 @@ TILT_CHECKED = 8  # and of those, leaning at each tilt
 MIN_BITE = 0.001  # the fingers must close on at least this much of the object at their pads (m)
 ARM_CLEARANCE = 0.01  # the arm's links keep this far from everything on the way to a grasp (m)
 OVERHANG = 0.04  # under an overhang (an open drawer), the object is looked at from this far above it (m)
+MAP_MARGIN = 0.11  # the height map a grasp is planned on spans the object's box and this much round it (m)
+FLOOR_BELOW = 0.005  # the fingers may go down to this far below the object's lowest point (m)
+PROBE_STEP = 0.02  # poses checked on the model on the way down to a grasp, this far apart (m)
+PASS_MARGIN = 0.1  # what the hand must pass over is read this far round its way there (m)
+PASS_CELL = 0.008  # on a height map with cells this size (m)
+PASS_OVER = 0.02  # the hand's underside passes this far over the highest thing on its way (m)
+NARROW = 0.039  # an opening (m, from the centre) below this is set before the descent (fully open: 0.04)
+STOPPED_ABOVE = 0.012  # the fingers were stopped on the way down when they end this far above the grasp (m)
+CLOSE_STEPS = 8  # steps the pose is held while the fingers close
 
 
 #: How a pinch may lean off the vertical when straight down is blocked (a bowl by a cabinet):
@@ -77,7 +91,7 @@ def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
     if probe.touches(start, opening, clearance=ARM_CLEARANCE, geoms=links):
         return False
     return (
-        probe.free_path([(grasp.pos, frame)], start, opening, step=0.02, links=(links, ARM_CLEARANCE))
+        probe.free_path([(grasp.pos, frame)], start, opening, step=PROBE_STEP, links=(links, ARM_CLEARANCE))
         is not None
     )
 
@@ -129,12 +143,12 @@ def pinch(
     pts = geom_points(m, d, geoms)
     lo, hi = pts.min(0), pts.max(0)
     found: list[Grasp] = []
-    for top in (2.5, hi[2] + OVERHANG):  # and where nothing shows from above, from under what overhangs
-        hmap = height_map(m, d, lo - 0.11, hi + 0.11, geoms, arm.bodies, step=0.004, top=top)
+    for top in (RAY_TOP, hi[2] + OVERHANG):  # and where nothing shows from above, from under what overhangs
+        hmap = height_map(m, d, lo - MAP_MARGIN, hi + MAP_MARGIN, geoms, arm.bodies, step=MAP_CELL, top=top)
         found = grasp_candidates(
             hmap,
             center,
-            lo[2] - 0.005,
+            lo[2] - FLOOR_BELOW,
             prefer_yaw=arm.yaw,
             openings=openings,
             clearance=clearance,
@@ -157,20 +171,20 @@ def pinch(
     above = approach_start(grasp, frame, max(hi[2], grasp.pos[2]) + APPROACH)
     # on the way there the hand (a 20 cm bar above the grip site) must pass over everything
     start = arm.pos
-    highest = w.highest_between(start[:2], above[:2], 0.1, arm.bodies, step=0.008)
-    travel = highest - HAND_ABOVE_SITE + 0.02 if highest is not None else 0.0
+    highest = w.highest_between(start[:2], above[:2], PASS_MARGIN, arm.bodies, step=PASS_CELL)
+    travel = highest - HAND_ABOVE_SITE + PASS_OVER if highest is not None else 0.0
     if travel > above[2]:  # go over at that height, then straight down
         yield from rise_to(w.arm, travel, frame, OPEN)
-        yield from move(arm, np.array([*above[:2], travel]), frame, OPEN, tol=0.015)
+        yield from move(arm, np.array([*above[:2], travel]), frame, OPEN, tol=TOL_HOVER)
     yield from rise_to(w.arm, above[2], frame, OPEN)
-    yield from move(arm, above, frame, OPEN, tol=0.006, settle=True)
+    yield from move(arm, above, frame, OPEN, tol=TOL_CONTACT, settle=True)
     grip = OPEN
-    if grasp.half_open < 0.039:
+    if grasp.half_open < NARROW:
         yield from set_opening(arm, grasp.half_open, above, frame)
         grip = 0.0  # keep that opening on the way down
-    yield from move(arm, grasp.pos, frame, grip, tol=0.005, max_step=DESCENT)
-    if arm.pos[2] > grasp.pos[2] + 0.012:
+    yield from move(arm, grasp.pos, frame, grip, tol=TOL_SEAT, max_step=DESCENT)
+    if arm.pos[2] > grasp.pos[2] + STOPPED_ABOVE:
         log.debug("stopped %.3f m above the grasp at %s", arm.pos[2] - grasp.pos[2], arm.pos.round(3))
         return False
-    yield from hold(arm, grasp.pos, frame, CLOSE, 8)
+    yield from hold(arm, grasp.pos, frame, CLOSE, CLOSE_STEPS)
     return True

@@ -55,6 +55,17 @@ TILT_COST = 1.0  # score of a spot where the object would rest tilted (worse tha
 LEAN_MIN, LEAN_MAX = 0.05, 0.5  # a held thing this far (rad) off upright is set upright by leaning
 HAND_COST = 0.5  # and under a roof, of one where the hand over it would meet something (the roof)
 SEARCHED = 6  # spots and turns (best first) a way in is searched for where no straight one is clear
+FILL_STEP = 0.008  # an object's outline is filled with points this far apart (m)
+NUDGE_STEP = 0.004  # a nudge is tried in steps this far (m)
+TARGET_BOX = 0.01  # an object's or fixture's box, as a target: this far each side of its origin (m)
+#: A region's spots keep ``EDGE_SHARE`` of the object's half-size and ``EDGE_ROOM`` (m) more off its edges.
+EDGE_SHARE, EDGE_ROOM = 0.5, 0.01
+MAP_REACH = 0.02  # the height map spans the target's box, the object's reach round its origin and this (m)
+CAME_COST = 0.1  # crowded: score per metre from where the object comes from
+SPREAD_COST = 0.3  # score per metre off the region's centre (crowded: taken off, an end is better)
+ROOF_CELL = 0.01  # cell size (m) of the map a roof over a region is looked for on
+RAY_LIFT = 0.002  # rays up to a roof start this far above the floor (m), added back to the headroom
+WAY_OUT_STEP = 0.01  # a way out from under a roof is tried in steps this far (m)
 
 
 @dataclass(frozen=True)
@@ -114,7 +125,7 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
-def _fill(points: np.ndarray, step: float = 0.008) -> np.ndarray:
+def _fill(points: np.ndarray, step: float = FILL_STEP) -> np.ndarray:
     """Points every ``step`` over the convex hull of ``points`` (xy): a mesh's few vertices would
     let a rim pass between them, and a box turned off the axes covers only part of its xy box."""
     lo, hi = points.min(0), points.max(0)
@@ -162,7 +173,7 @@ def nudge(
     """The least xy shift of ``spot`` (within ``NUDGE``, in 4 mm steps) at which ``foot`` (as the
     object hangs now) comes down no higher than ``support``: zero where it already does, None
     where no shift within reach does (a held object turned in the fingers meets a wall)."""
-    steps = np.arange(-NUDGE, NUDGE + 1e-9, 0.004)
+    steps = np.arange(-NUDGE, NUDGE + 1e-9, NUDGE_STEP)
     grid = np.stack(np.meshgrid(steps, steps, indexing="ij"), -1).reshape(-1, 2)
     grid = grid[np.argsort(np.linalg.norm(grid, axis=1), kind="stable")]
     ok = support_under(hmap, foot, spot[None] + grid) <= support + TIPPED
@@ -201,12 +212,14 @@ def spots(w: World, target: str, obj: str, edges: bool = False) -> tuple[np.ndar
     them: under a roof the object may go in only as far as keeps the hand outside)."""
     if not w.is_region(target):
         c = np.array(w.data.xpos[w.body(target)][:2])
-        return c[None], np.array([c - 0.01, c + 0.01])
+        return c[None], np.array([c - TARGET_BOX, c + TARGET_BOX])
     site = w.site(target)
     c = np.array(w.data.site_xpos[site])
     ext = np.abs(w.data.site_xmat[site].reshape(3, 3) @ w.model.site_size[site])
     obj_ext = np.ptp(w.points(obj)[:, :2], axis=0) / 2
-    room = np.maximum(ext[:2] - (INSIDE if edges else np.minimum(obj_ext, ext[:2]) * 0.5 + 0.01), 0.0)
+    room = np.maximum(
+        ext[:2] - (INSIDE if edges else np.minimum(obj_ext, ext[:2]) * EDGE_SHARE + EDGE_ROOM), 0.0
+    )
     axes = (np.linspace(-r, r, ROOF_GRID if edges else GRID) for r in room)
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 2)
     return grid + c[:2], np.array([c[:2] - ext[:2], c[:2] + ext[:2]])
@@ -273,7 +286,7 @@ def candidates(
     above_bottom = origin[2] - pts[:, 2].min()  # the origin's height over the object's lowest point
     hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     where, box = spots(w, target, obj)
-    reach = np.abs(pts[:, :2] - origin[:2]).max(0) + 0.02
+    reach = np.abs(pts[:, :2] - origin[:2]).max(0) + MAP_REACH
     ignore = arm.bodies | w.bodies(obj)
     if hmap is None:
         hmap = height_map(w.model, d, box[0] - reach, box[1] + reach, [], ignore)
@@ -298,7 +311,7 @@ def candidates(
     # among equals the centre, or, crowded, an end of it nearest where the object comes from
     spread = np.linalg.norm(where - box.mean(0), axis=1)
     came = np.linalg.norm(where - origin[:2], axis=1)
-    place_cost = 0.1 * came - 0.3 * spread if crowded else 0.3 * spread
+    place_cost = CAME_COST * came - SPREAD_COST * spread if crowded else SPREAD_COST * spread
     first_side = [_sides(w, c)[0] for c in where] if hidden is not None else [None] * len(where)
     out = []
     w.replay.set_state(w.state())
@@ -389,7 +402,7 @@ def under_roof(w: World, obj: str, target: str) -> tuple[float, float] | None:
     _, box = spots(w, target, obj)
     ignore = w.arm.bodies | w.bodies(obj)
     reach = np.zeros(2)
-    hmap = height_map(w.model, w.data, box[0], box[1], [], ignore, step=0.01)
+    hmap = height_map(w.model, w.data, box[0], box[1], [], ignore, step=ROOF_CELL)
     found = _roof(w, target, box, reach, hmap, ignore)
     if found is None:
         return None
@@ -397,8 +410,8 @@ def under_roof(w: World, obj: str, target: str) -> tuple[float, float] | None:
     cells = np.argwhere((hidden.height > 0.5) & np.isfinite(inner.height))
     if not len(cells):
         return None
-    floor = np.array([[inner.x[i], inner.y[j], inner.height[i, j] + 0.002] for i, j in cells])
-    return float(headroom(w.model, w.data, floor, ignore).min()) + 0.002, _above(hidden, box, 0.5)
+    floor = np.array([[inner.x[i], inner.y[j], inner.height[i, j] + RAY_LIFT] for i, j in cells])
+    return float(headroom(w.model, w.data, floor, ignore).min()) + RAY_LIFT, _above(hidden, box, 0.5)
 
 
 def upright_lean(hand: np.ndarray, axis: np.ndarray) -> np.ndarray:
@@ -449,7 +462,7 @@ def way_out(hidden: HeightMap, outline: np.ndarray, place: Placement, most: floa
     """The shortest way back along ``place.side`` (in 1 cm steps, at most ``most``) that takes
     the whole outline out from under the roof, and ``SIDE_ROOM`` more."""
     assert place.side is not None
-    back = np.arange(0.0, most, 0.01)
+    back = np.arange(0.0, most, WAY_OUT_STEP)
     starts = place.spot[None] - back[:, None] * place.side[None, :2]
     free = np.flatnonzero(roofed_share(hidden, outline, starts) == 0.0)
     return most if not len(free) else min(most, float(back[free[0]]) + SIDE_ROOM)

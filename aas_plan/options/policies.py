@@ -12,7 +12,24 @@ import numpy as np
 
 from aas_plan.options import placing, side, ways
 from aas_plan.options.articulated import close_unit, open_unit, turn_off, turn_on
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, move, rise_to, top_down
+from aas_plan.options.control import (
+    CLOSE,
+    OPEN,
+    STEP_CAREFUL,
+    STEP_CREEP,
+    TOL_ALIGN,
+    TOL_CONTACT,
+    TOL_FREE,
+    TOL_HOVER,
+    TOL_PINCH,
+    TOL_PRESS,
+    TOL_TOUCH,
+    Action,
+    hold,
+    move,
+    rise_to,
+    top_down,
+)
 from aas_plan.options.geometry import CLEARANCE, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
 from aas_plan.options.placing import DROP
@@ -36,6 +53,14 @@ MOSTLY_COVERED = 0.5  # a roof over more than this share of a place's box covers
 # this (m), where it leans in poses this far apart (m), taking at most so many frames each
 PATH_MAX_STEP, PATH_TOL, PATH_STEP, PATH_STEPS = 0.02, 0.003, 0.02, 8
 TOP_DOWN_STACK = 0.10  # a hand pointing down takes this much (m) over what it holds (fingers, hand)
+TOL_BACK_HOME = 0.03  # a move back toward the reset posture ends this near (m) the reset grip site
+LIFT_STEP = 0.05  # a thing still counting as where it was is lifted on in steps of this (m)
+MAP_STEP = 0.02  # resolution (m) of the height map read for what lies on a carry's way
+CARRY_CLEARANCE = 0.03  # a held thing is carried this far (m) over whatever lies on its way
+ABOVE_PLACE = 0.04  # and the grip site at least this far (m) above its release height
+FAR_SHORT = 0.06  # a far carry stops at most this far (m) short of above the place, then comes in
+COME_IN_STEP = 0.015  # requested step (m) coming in from there
+SPOT_MAP = 0.15  # before a release, heights are read this far (m) round the spot, each way
 
 
 def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
@@ -47,7 +72,7 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
     if np.abs(w.probe_now().q - w.home_q).max() > ASTRAY:
         # a posture far from the reset one (a failed reach for something that fell) can leave OSC
         # unable to come down again: back toward the reset posture first
-        yield from move(arm, w.home, arm.yaw, OPEN, tol=0.03, max_steps=30)
+        yield from move(arm, w.home, arm.yaw, OPEN, tol=TOL_BACK_HOME, max_steps=30)
     if _must_lie(w, obj):
         yield from _lay_down_pick(w, obj)
         return
@@ -67,14 +92,14 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
         if closed:
             w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
             break
-        yield from move(arm, arm.pos + np.array([0.0, 0.0, APPROACH]), arm.yaw, OPEN, tol=0.02)
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, LIFT]), arm.yaw, CLOSE, tol=0.02)
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, APPROACH]), arm.yaw, OPEN, tol=TOL_FREE)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, LIFT]), arm.yaw, CLOSE, tol=TOL_FREE)
     if not place:
         return
     lifted = LIFT
     while lifted < MAX_LIFT and (w.holds(("on", obj, place)) or w.holds(("in", obj, place))):
-        lifted += 0.05
-        yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.05]), arm.yaw, CLOSE, tol=0.02)
+        lifted += LIFT_STEP
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, LIFT_STEP]), arm.yaw, CLOSE, tol=TOL_FREE)
 
 
 def _next_place(w: World, obj: str) -> str | None:
@@ -117,13 +142,13 @@ def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
     closed = yield from side_pinch(w, obj)
     if not closed:
         back = arm.pos - arm.mat[:, 2] * side.BACK
-        yield from move(arm, back, arm.mat, OPEN, tol=0.02)
+        yield from move(arm, back, arm.mat, OPEN, tol=TOL_FREE)
         return
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
     lifted = arm.pos + np.array([0.0, 0.0, LIFT])
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, side.CLEAR]), arm.mat, CLOSE, tol=0.015)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, side.CLEAR]), arm.mat, CLOSE, tol=TOL_HOVER)
     # on up with the same closing axis, the approach turning from level to down
-    yield from move(arm, lifted, top_down(arm.yaw), CLOSE, tol=0.02)
+    yield from move(arm, lifted, top_down(arm.yaw), CLOSE, tol=TOL_FREE)
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
 
 
@@ -139,14 +164,14 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     ignore = arm.bodies | w.bodies(obj)
     # carry high enough to clear whatever lies between here and anywhere on the target
     corners = np.array([box[0], box[1], [box[0][0], box[1][1]], [box[1][0], box[0][1]]])
-    tops = [w.highest_between(grip[:2], c, radius, ignore, step=0.02) for c in corners]
+    tops = [w.highest_between(grip[:2], c, radius, ignore, step=MAP_STEP) for c in corners]
     clear = max((t for t in tops if t is not None), default=grip[2])
-    place = placing.choose(w, obj, target, max(grip[2], clear - hang + 0.03))
-    travel = max(grip[2], place.grip[2] + 0.04, clear - hang + 0.03)
+    place = placing.choose(w, obj, target, max(grip[2], clear - hang + CARRY_CLEARANCE))
+    travel = max(grip[2], place.grip[2] + ABOVE_PLACE, clear - hang + CARRY_CLEARANCE)
     if place.path:  # only what lies between here and the top of the way in matters
         top = place.path[0][0]
-        between = w.highest_between(grip[:2], top[:2], radius, ignore, step=0.02)
-        travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + 0.03)
+        between = w.highest_between(grip[:2], top[:2], radius, ignore, step=MAP_STEP)
+        travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + CARRY_CLEARANCE)
     yaw = place.orientation
     way = place.way_in(travel)
     yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
@@ -156,17 +181,21 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         # out of that: stop short, then come in slowly
         leg = above - arm.pos
         leg[2] = 0.0
-        short = above - leg / max(float(np.linalg.norm(leg)), 1e-9) * min(0.06, float(np.linalg.norm(leg)))
-        yield from move(arm, short, yaw, CLOSE, tol=0.015)
-        yield from move(arm, above, yaw, CLOSE, tol=0.01, max_step=0.015, settle=True)
+        short = above - leg / max(float(np.linalg.norm(leg)), 1e-9) * min(
+            FAR_SHORT, float(np.linalg.norm(leg))
+        )
+        yield from move(arm, short, yaw, CLOSE, tol=TOL_HOVER)
+        yield from move(arm, above, yaw, CLOSE, tol=TOL_ALIGN, max_step=COME_IN_STEP, settle=True)
     else:
-        yield from move(arm, above, yaw, CLOSE, tol=0.01, settle=True)
+        yield from move(arm, above, yaw, CLOSE, tol=TOL_ALIGN, settle=True)
     short_by = float(np.linalg.norm(arm.pos - above))
     if short_by > MISSED:  # never set it down somewhere else
         raise ValueError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
     if place.path:  # a way in found by search: slowly along it, leaning as it does, and back out
         poses = place.poses(travel)
-        yield from move(arm, poses[1][0], poses[1][1], CLOSE, tol=0.006, max_step=0.03, settle=True)
+        yield from move(
+            arm, poses[1][0], poses[1][1], CLOSE, tol=TOL_CONTACT, max_step=STEP_CAREFUL, settle=True
+        )
         for (a, turn_from), (b, frame) in itertools.pairwise(poses[1:]):
             if np.allclose(turn_from, frame):  # a straight run: straight along it
                 yield from move(arm, b, frame, CLOSE, tol=PATH_TOL, max_step=PATH_MAX_STEP, max_steps=30)
@@ -177,12 +206,12 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
                 )
         yield from hold(arm, arm.pos, poses[-1][1], OPEN, 6)
         for point, frame in ways.way_out(w, poses[1:], RETREAT):  # it ends rising RETREAT
-            yield from move(arm, point, frame, OPEN, tol=0.015, max_step=0.03)
+            yield from move(arm, point, frame, OPEN, tol=TOL_HOVER, max_step=STEP_CAREFUL)
         return
     if place.side is not None:  # under a roof: down outside it, in along the side, down to the release
-        yield from move(arm, way[1], yaw, CLOSE, tol=0.008, max_step=0.03, settle=True)
+        yield from move(arm, way[1], yaw, CLOSE, tol=TOL_TOUCH, max_step=STEP_CAREFUL, settle=True)
         for point in way[2:]:
-            yield from move(arm, point, yaw, CLOSE, tol=0.008, max_step=SIDE_STEP, max_steps=80)
+            yield from move(arm, point, yaw, CLOSE, tol=TOL_TOUCH, max_step=SIDE_STEP, max_steps=80)
         # a thing hanging upright from a handle comes in short of where it was planned: on in
         # after it (one that hangs tilted rights itself when let go, and its origin moves)
         short = float((place.spot - np.array(d.xpos[w.body(obj)][:2])) @ place.side[:2])
@@ -190,34 +219,38 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         if short > SHORT and upright:
             ahead = place.side * min(short + SHORT, placing.NUDGE)
             on_in = arm.pos + ahead
-            yield from move(arm, on_in, yaw, CLOSE, tol=0.004, max_step=SIDE_STEP, max_steps=NUDGE_STEPS)
+            yield from move(arm, on_in, yaw, CLOSE, tol=TOL_PRESS, max_step=SIDE_STEP, max_steps=NUDGE_STEPS)
         yield from hold(arm, arm.pos, yaw, OPEN, 6)
         for point in reversed(way[1:-1]):  # out the way it came
-            yield from move(arm, point, yaw, OPEN, tol=0.015, max_step=SIDE_STEP)
-        yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
+            yield from move(arm, point, yaw, OPEN, tol=TOL_HOVER, max_step=SIDE_STEP)
+        yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=TOL_FREE)
         return
     # the object may have turned or tilted in the fingers on the way: if, as it hangs now, it would
     # come down on something higher (a wall), shift it the least that clears that, else lower it
     # only to that
     origin = np.array(d.xpos[w.body(obj)])
     foot = placing.base(w.points(obj), origin)
-    hmap = height_map(m, d, place.spot - 0.15, place.spot + 0.15, [], ignore)
+    hmap = height_map(m, d, place.spot - SPOT_MAP, place.spot + SPOT_MAP, [], ignore)
     shift = placing.nudge(hmap, foot, place.spot, place.support)
     spot = place.spot
     if shift is not None and float(np.linalg.norm(shift)) > 0.0:
         over = np.array([*(place.spot + shift - origin[:2]), 0.0])
-        yield from move(arm, arm.pos + over, yaw, CLOSE, tol=0.004, max_steps=NUDGE_STEPS)
+        yield from move(arm, arm.pos + over, yaw, CLOSE, tol=TOL_PRESS, max_steps=NUDGE_STEPS)
         spot = place.spot + (np.array(d.xpos[w.body(obj)][:2]) - origin[:2])  # as far as it went
     now = float(placing.support_under(hmap, foot, spot[None])[0])  # turned as it hangs now
     release_z = place.grip[2] + max(0.0, now - place.support)
-    yield from move(arm, np.array([*arm.pos[:2], release_z]), yaw, CLOSE, tol=0.006, max_step=0.03)
+    yield from move(
+        arm, np.array([*arm.pos[:2], release_z]), yaw, CLOSE, tol=TOL_CONTACT, max_step=STEP_CAREFUL
+    )
     # on down until it rests on something (a tall thin thing let go above its support tips over)
-    for action in move(arm, arm.pos - np.array([0.0, 0.0, 2 * DROP]), yaw, CLOSE, tol=0.003, max_step=0.01):
+    for action in move(
+        arm, arm.pos - np.array([0.0, 0.0, 2 * DROP]), yaw, CLOSE, tol=TOL_PINCH, max_step=STEP_CREEP
+    ):
         if w.set_down(obj):
             break
         yield action
     yield from hold(arm, arm.pos, yaw, OPEN, 6)
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=0.02)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, OPEN, tol=TOL_FREE)
 
 
 def place_on(w: World, obj: str, support: str, *_: str) -> Iterator[Action]:

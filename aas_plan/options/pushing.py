@@ -16,9 +16,20 @@ from collections.abc import Generator, Iterator
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
-from aas_plan.options.control import CLOSE, Action, move, nearest_yaw, rise_to
+from aas_plan.options.control import (
+    CLOSE,
+    STEP_CAREFUL,
+    TOL_ALIGN,
+    TOL_HOVER,
+    TOL_SEAT,
+    TOL_TOUCH,
+    Action,
+    move,
+    nearest_yaw,
+    rise_to,
+)
 from aas_plan.options.geometry import HAND_ABOVE_SITE, HAND_HALF_LENGTH, TIP_BELOW_SITE, HeightMap, height_map
-from aas_plan.options.grasping import RETREAT
+from aas_plan.options.grasping import APPROACH, PASS_MARGIN, PASS_OVER, RETREAT
 from aas_plan.options.world import World
 
 BEHIND = 0.02  # the fingers go down this far behind the object's centre
@@ -31,7 +42,21 @@ SETTLE = 0.003  # or, if it will go no further, once it is this far inside
 REACH = 0.68  # keep the path this close (m, horizontally) to the arm's base
 REGRIPS = 4  # how often the fingers may press in again after the object stopped
 LOW, TALL = 0.006, 0.045  # what the object would hit, what the hand would hit (above its surface)
-MAP_STEP = 0.01
+MAP_STEP = 0.01  # cell size (m) of the height maps the push is planned on
+MAP_MARGIN = 0.12  # and they span the start and the zone and this much past the object's disc (m)
+PATH_SAMPLE = 0.01  # a planned way is checked at points this far apart (m)
+LOW_CLEARANCE = 0.015  # the object's disc keeps this far off what lies on the surface (m)
+TALL_CLEARANCE = 0.01  # and the hand's bar this far off anything taller (m)
+OVERLAP_COST, REACH_COST = 10, 10  # cost per metre of overlap, and (times that) past the reach
+VIA_GRID, AIM_GRID = 7, 5  # via points per side of the map, aims per side of the zone
+SPOT_HALF = 0.01  # the object's surface at the spot is read this far round it (m)
+SPOT_CELL = 0.005  # on a height map with cells this size (m)
+TOUCH_ABOVE = 0.003  # the fingertips come down to this far above that surface, then press (m)
+REPRESS_LIFT = 0.02  # to press in again the fingers lift this far and come over the spot this far up (m)
+VIA_REACHED = 0.02  # a via point is reached where the object's origin comes this near it (m)
+STOPPED = 0.002  # the object and the hand together moving less than this in a step are still (m)
+STILL_STEPS = 5  # the object has stopped after more steps than this still
+HARDLY = 0.015  # an object that moved less than this since the fingers pressed in hardly moved (m)
 
 
 def _obstacle_distance(hmap: HeightMap, above: float) -> np.ndarray:
@@ -47,7 +72,7 @@ def _obstacle_distance(hmap: HeightMap, above: float) -> np.ndarray:
 
 def _samples(a: np.ndarray, b: np.ndarray) -> int:
     """How many points sample the segment ``a``–``b`` every centimetre (both ends included)."""
-    return max(int(np.linalg.norm(b - a) / 0.01), 1) + 1
+    return max(int(np.linalg.norm(b - a) / PATH_SAMPLE), 1) + 1
 
 
 def plan_push(
@@ -73,14 +98,14 @@ def plan_push(
         """Length, plus 10 × the overlaps (m) summed over 1 cm samples, 100 × what lies beyond the reach."""
         legs = list(itertools.pairwise(way))
         s = np.concatenate([a + (b - a) * np.linspace(0, 1, _samples(a, b))[1:, None] for a, b in legs])
-        hit = np.maximum(radius + 0.015 - low.at(s), 0).sum()
-        hit += np.maximum(HAND_HALF_LENGTH + 0.01 - tall.at(s), 0).sum()
-        hit += 10 * np.maximum(np.linalg.norm(s - base, axis=1) - limit, 0).sum()
-        return float(10 * hit + sum(np.linalg.norm(b - a) for a, b in legs))
+        hit = np.maximum(radius + LOW_CLEARANCE - low.at(s), 0).sum()
+        hit += np.maximum(HAND_HALF_LENGTH + TALL_CLEARANCE - tall.at(s), 0).sum()
+        hit += REACH_COST * np.maximum(np.linalg.norm(s - base, axis=1) - limit, 0).sum()
+        return float(OVERLAP_COST * hit + sum(np.linalg.norm(b - a) for a, b in legs))
 
     lo = np.array([hmap.x[0], hmap.y[0]]) + radius
     hi = np.array([hmap.x[-1], hmap.y[-1]]) - radius
-    grid = np.stack(np.meshgrid(*(np.linspace(lo[i], hi[i], 7) for i in range(2)), indexing="ij"), -1)
+    grid = np.stack(np.meshgrid(*(np.linspace(lo[i], hi[i], VIA_GRID) for i in range(2)), indexing="ij"), -1)
     vias: list[np.ndarray | None] = [None, *grid.reshape(-1, 2)]
     ways = [[start, a] if v is None else [start, v, a] for a in aims for v in vias]
     best = min(ways, key=cost)
@@ -102,8 +127,10 @@ def _path(w: World, obj: str, zone: str) -> list[np.ndarray]:
     radius = float(np.linalg.norm(pts[:, :2] - start, axis=1).max())
     centre, half = _zone(w, zone)
     inner = np.maximum(half - AIM, 0.0)
-    aims = np.stack(np.meshgrid(*(np.linspace(-r, r, 5) for r in inner), indexing="ij"), -1).reshape(-1, 2)
-    margin = radius + 0.12
+    aims = np.stack(np.meshgrid(*(np.linspace(-r, r, AIM_GRID) for r in inner), indexing="ij"), -1).reshape(
+        -1, 2
+    )
+    margin = radius + MAP_MARGIN
     lo, hi = np.minimum(start, centre - half) - margin, np.maximum(start, centre + half) + margin
     hmap = height_map(m, d, lo, hi, [], arm.bodies | w.bodies(obj), step=MAP_STEP)
     return plan_push(hmap, start, radius, float(pts[:, 2].min()), aims + centre, arm.base_xy)
@@ -119,18 +146,20 @@ def _press_in(
     p = np.array(d.xpos[w.body(obj)][:2])
     ahead = (way - p) / max(float(np.linalg.norm(way - p)), 1e-9)
     spot = p - ahead * BEHIND
-    own = height_map(m, d, spot - 0.01, spot + 0.01, w.geoms(obj), arm.bodies, step=0.005)
-    z = float(own.at(spot[None])[0]) + 0.003 + TIP_BELOW_SITE
+    own = height_map(m, d, spot - SPOT_HALF, spot + SPOT_HALF, w.geoms(obj), arm.bodies, step=SPOT_CELL)
+    z = float(own.at(spot[None])[0]) + TOUCH_ABOVE + TIP_BELOW_SITE
     yaw = nearest_yaw(float(np.arctan2(ahead[1], ahead[0])) + np.pi / 2, arm.yaw, arm)
     if approach:
-        top = w.highest_between(arm.pos[:2], spot, 0.1, arm.bodies, step=0.01)
-        travel = max(z + 0.06, (top if top is not None else z) - HAND_ABOVE_SITE + 0.02)
+        top = w.highest_between(arm.pos[:2], spot, PASS_MARGIN, arm.bodies, step=MAP_STEP)
+        travel = max(z + APPROACH, (top if top is not None else z) - HAND_ABOVE_SITE + PASS_OVER)
         yield from rise_to(arm, travel, yaw, CLOSE)
-        yield from move(arm, np.array([*spot, travel]), yaw, CLOSE, tol=0.01)
+        yield from move(arm, np.array([*spot, travel]), yaw, CLOSE, tol=TOL_ALIGN)
     else:
-        yield from move(arm, arm.pos + np.array([0.0, 0.0, 0.02]), yaw, CLOSE, tol=0.008, max_steps=10)
-        yield from move(arm, np.array([*spot, z + 0.02]), yaw, CLOSE, tol=0.008, max_steps=20)
-    yield from move(arm, np.array([*spot, z]), yaw, CLOSE, tol=0.005, max_step=0.03, max_steps=30)
+        yield from move(
+            arm, arm.pos + np.array([0.0, 0.0, REPRESS_LIFT]), yaw, CLOSE, tol=TOL_TOUCH, max_steps=10
+        )
+        yield from move(arm, np.array([*spot, z + REPRESS_LIFT]), yaw, CLOSE, tol=TOL_TOUCH, max_steps=20)
+    yield from move(arm, np.array([*spot, z]), yaw, CLOSE, tol=TOL_SEAT, max_step=STEP_CAREFUL, max_steps=30)
     return z, yaw
 
 
@@ -150,18 +179,18 @@ def push(w: World, obj: str, start: str, zone: str, *_: str) -> Iterator[Action]
     z, yaw = yield from _press_in(w, obj, way[0], approach=True)
     for attempt in range(REGRIPS + 1):
         began, still = where(), 0
-        while not arrived() and still <= 5:
+        while not arrived() and still <= STILL_STEPS:
             p = where()
-            if len(way) > 1 and np.linalg.norm(way[0] - p) < 0.02:
+            if len(way) > 1 and np.linalg.norm(way[0] - p) < VIA_REACHED:
                 way = way[1:]  # a via point reached: on to the next
             ahead = (way[0] - p) / max(float(np.linalg.norm(way[0] - p)), 1e-9)
             hand = arm.pos
             yield arm.action(np.array([*(p + ahead * (LEAD - BEHIND)), z - PRESS]), yaw, CLOSE, max_step=STEP)
             moved = float(np.linalg.norm(where() - p)) + float(np.linalg.norm(arm.pos - hand))
-            still = still + 1 if moved < 0.002 else 0
+            still = still + 1 if moved < STOPPED else 0
         if arrived(SETTLE) or attempt == REGRIPS:
             break  # in, if not by much: pressing on would more likely jam what it pushes
-        if float(np.linalg.norm(where() - began)) < 0.015:
+        if float(np.linalg.norm(where() - began)) < HARDLY:
             way = _path(w, obj, zone)  # pressing in again did not help: the way may be blocked
         z, yaw = yield from _press_in(w, obj, way[0], approach=False)
-    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, CLOSE, tol=0.015, max_steps=20)
+    yield from move(arm, arm.pos + np.array([0.0, 0.0, RETREAT]), yaw, CLOSE, tol=TOL_HOVER, max_steps=20)

@@ -29,6 +29,8 @@ LIMIT_MARGIN = 0.05
 NULL_GAIN = 0.02
 #: The largest joint step (rad, all joints together) of one iteration.
 MAX_STEP = 0.5
+#: A straight run to a waypoint is checked in steps of at most this (m).
+PATH_STEP = 0.02
 
 
 @dataclass(frozen=True)
@@ -210,7 +212,7 @@ class Probe:
         opening: float | None = None,
         ignore: Collection[int] = (),
         clearance: float = 0.0,
-        step: float = 0.02,
+        step: float = PATH_STEP,
         links: tuple[np.ndarray, float] | None = None,
         fine: bool = False,
     ) -> np.ndarray | None:

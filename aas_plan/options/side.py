@@ -12,7 +12,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aas_plan.options.control import CLOSE, OPEN, Action, hold, level, move, rise_to, set_opening
+from aas_plan.options.control import (
+    CLOSE,
+    OPEN,
+    TOL_CONTACT,
+    TOL_HOVER,
+    TOL_SEAT,
+    Action,
+    hold,
+    level,
+    move,
+    rise_to,
+    set_opening,
+)
 from aas_plan.options.geometry import HALF_OPEN, HAND_ABOVE_SITE, bite, geom_points
 from aas_plan.options.grasping import APPROACH, ARM_CLEARANCE, MIN_BITE
 from aas_plan.options.world import World
@@ -28,6 +40,12 @@ CHECKED = 48  # candidates checked on the model, best first (each is a few IK so
 IN_STEP = 0.03  # requested step (m) coming in level to the grasp
 CLEAR = 0.04  # lift this much (m) before turning the hand down: a long thing swings through below
 REACHED = 0.012  # the hand stopped this far (m) short of the grasp: something is in the way
+PAD_BITE = 0.001  # taking the part the hand meets first, the pads start this far (m) inside its front
+PROBE_STEP = 0.02  # the way in is checked on the model in straight steps of at most this (m)
+# what lies on the way to the start is read this far (m) round it, on a height map this fine (m)
+OVER_MARGIN, OVER_MAP_STEP = 0.1, 0.008
+OVER_CLEARANCE = 0.1  # the hand goes over it this far (m) above
+OPENING_SLACK = 0.001  # fingers opened less than full by more than this (m) are set before coming in
 
 
 @dataclass(frozen=True)
@@ -78,7 +96,7 @@ def candidates(w: World, obj: str) -> list[SidePinch]:
             # across the middle of it, or across what the hand meets first (a handle)
             near = band[along < along.min() + FRONT]
             across_near = (near[:, :2].min(0) + near[:, :2].max(0)) / 2 @ closing
-            front_xy = closing * across_near + approach * (along.min() + PADS[1] + 0.001)
+            front_xy = closing * across_near + approach * (along.min() + PADS[1] + PAD_BITE)
             for part, pos_xy in ((band, centre[:2]), (near, front_xy)):
                 half = float(np.ptp(part[:, :2] @ closing)) / 2 + MARGIN
                 if half > HALF_OPEN:
@@ -102,7 +120,7 @@ def reachable(w: World, pinch: SidePinch, travel: float) -> bool:
     if probe.touches(first, pinch.half_open, clearance=ARM_CLEARANCE, geoms=links):
         return False
     way = [(pinch.start, pinch.frame), (pinch.pos, pinch.frame)]
-    found = probe.free_path(way, first, pinch.half_open, step=0.02, links=(links, ARM_CLEARANCE))
+    found = probe.free_path(way, first, pinch.half_open, step=PROBE_STEP, links=(links, ARM_CLEARANCE))
     return found is not None
 
 
@@ -120,16 +138,16 @@ def side_pinch(w: World, obj: str) -> Generator[Action, None, bool]:
         tried = min(len(found), CHECKED)
         raise ValueError(f"no side pinch of {obj} is clear by the model ({tried} of {len(found)} checked)")
     start, frame = chosen.start, chosen.frame
-    highest = w.highest_between(arm.pos[:2], start[:2], 0.1, arm.bodies, step=0.008)
-    over = max(travel, highest + 0.1 if highest is not None else travel)
+    highest = w.highest_between(arm.pos[:2], start[:2], OVER_MARGIN, arm.bodies, step=OVER_MAP_STEP)
+    over = max(travel, highest + OVER_CLEARANCE if highest is not None else travel)
     yield from rise_to(arm, over, arm.yaw, OPEN)
-    yield from move(arm, np.array([*start[:2], over]), frame, OPEN, tol=0.015, max_steps=80)
-    yield from move(arm, start, frame, OPEN, tol=0.006, settle=True)
+    yield from move(arm, np.array([*start[:2], over]), frame, OPEN, tol=TOL_HOVER, max_steps=80)
+    yield from move(arm, start, frame, OPEN, tol=TOL_CONTACT, settle=True)
     grip = OPEN
-    if chosen.half_open < HALF_OPEN - 0.001:
+    if chosen.half_open < HALF_OPEN - OPENING_SLACK:
         yield from set_opening(arm, chosen.half_open, start, frame)
         grip = 0.0  # keep that opening on the way in
-    yield from move(arm, chosen.pos, frame, grip, tol=0.005, max_step=IN_STEP)
+    yield from move(arm, chosen.pos, frame, grip, tol=TOL_SEAT, max_step=IN_STEP)
     if float(np.linalg.norm(arm.pos - chosen.pos)) > REACHED:
         return False
     yield from hold(arm, chosen.pos, frame, CLOSE, 8)

@@ -34,6 +34,7 @@ TILT_COST = 0.5  # a step with the hand leaned costs this much more per tenth of
 CLEARANCE = 0.003  # the hand and the held object keep this far (m) from everything at each pose
 MAX_POSES = 1500  # poses checked on the model for one way at most
 SHORTCUT_STEP = 0.002  # a straight run between poses of the way found is checked this often (m)
+OUT_STEP = 0.01  # the hand's way straight up out of the release is checked this often (m)
 
 #: A way in: grip-site positions and frames from the top of it down to the release.
 Way = list[tuple[np.ndarray, np.ndarray]]
@@ -153,6 +154,6 @@ def way_out(w: World, way: Way, rise: float) -> Way:
         if q is None:
             break
         up = [(pos + np.array([0.0, 0.0, rise]), frame)]
-        if probe.free_path(up, q, opening=HALF_OPEN, clearance=CLEARANCE, step=0.01) is not None:
+        if probe.free_path(up, q, opening=HALF_OPEN, clearance=CLEARANCE, step=OUT_STEP) is not None:
             return back[1 : k + 1] + up
     return back[1:]

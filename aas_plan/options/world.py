@@ -22,6 +22,9 @@ from aas_plan.sim.facts import SchemaFacts, observable_facts
 from aas_plan.sim.mj import COLLIDING, collision_geoms, hand_geoms, subtree
 from aas_plan.sim.replay import Replay, hand_clear
 
+#: A grasp within ``TRIED_NEAR`` (m) and ``TRIED_TURN`` (rad) of one tried before counts as tried.
+TRIED_NEAR, TRIED_TURN = 0.02, 0.4
+
 
 class World:
     """A scene bound to live MuJoCo data (the env's own), read by the option policies."""
@@ -80,7 +83,7 @@ class World:
         """Note a grasp tried on ``body`` (kept in the body's frame)."""
         self._grasps.setdefault(body, []).append(self._in_frame(body, grasp.pos, grasp.yaw))
 
-    def tried(self, body: int, grasp: Grasp, near: float = 0.02, turn: float = 0.4) -> bool:
+    def tried(self, body: int, grasp: Grasp, near: float = TRIED_NEAR, turn: float = TRIED_TURN) -> bool:
         """Whether a grasp like this one (within ``near`` m and ``turn`` rad, a pinch being the
         same turned by π) was tried on ``body`` before."""
         pos, yaw = self._in_frame(body, grasp.pos, grasp.yaw)
