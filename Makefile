@@ -44,8 +44,11 @@ osmesa:
 	    { apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -q libosmesa6 >/dev/null; }; }; } || \
 	  echo "libosmesa6 is not installed: the camera-image test will fail (apt-get install libosmesa6)"
 
+# On every core (pytest-xdist): a module's tests, and those of a costly shared fixture, stay on
+# one worker (tests/conftest.py). PYTEST_WORKERS=0 runs them in this process.
+PYTEST_WORKERS ?= auto
 pytest: $(TEST) osmesa
-	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest
+	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
 
 test: lint typecheck pytest
 

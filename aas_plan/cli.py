@@ -569,7 +569,7 @@ def cmd_perturb(args: argparse.Namespace) -> int:
             regrasps=args.regrasps,
             seed=args.seed,
         )
-        report = retime_file(args.demo_file, args.output, timing)
+        report = retime_file(args.demo_file, args.output, timing, demos=args.demo)
     except (DemoFileError, SimError, ImportError) as err:
         _error(err)
         return EXIT_BAD_INPUT
@@ -871,6 +871,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--regrasps", type=_non_negative, default=0, help="grasps let slip and taken again (default 0)"
+    )
+    p.add_argument(
+        "--demo", action="append", metavar="ID", help="only this demo (repeatable; default: every demo)"
     )
     p.add_argument("--seed", type=int, default=0, help="where the pauses and regrasps go (default 0)")
     p.set_defaults(run=cmd_perturb)

@@ -36,6 +36,39 @@ def need_extra(module: str, extra: str) -> Any:
         _missing(extra, str(err))
 
 
+#: Fixtures too costly to build on every worker when `make test` runs the suite on all cores
+#: (pytest-xdist, ``--dist loadgroup``): the tests that use one run on one worker.
+SHARED = ("classical_plans", "imaged_demo")
+#: The longest groups (a minute or more on one core), handed out first so no worker is left
+#: with one of them at the end.
+LONGEST = (
+    "classical_plans",
+    "tests/test_sim_predicates.py",
+    "tests/test_options.py",
+    "tests/test_retime.py",
+    "imaged_demo",
+    "tests/test_notebooks.py",
+    "tests/test_docs.py",
+    "tests/test_execute.py",
+)
+
+
+def _group(item: pytest.Item) -> str:
+    names = getattr(item, "fixturenames", ())
+    return next((name for name in SHARED if name in names), item.nodeid.split("::")[0])
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist, keep a module's tests together (its module fixtures are built once),
+    every test of a costly shared fixture (`SHARED`) on one worker, the longest groups first."""
+    if not config.pluginmanager.hasplugin("xdist") or not getattr(config.option, "numprocesses", None):
+        return
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
+    rank = {group: i for i, group in enumerate(LONGEST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(rank)))  # stable: in order otherwise
+
+
 @pytest.fixture(scope="session")
 def ray() -> Any:
     """Ray (the ``ray`` extra), for the batch's Ray backend."""

@@ -12,7 +12,7 @@ import pytest
 
 from aas_plan.segments import compare
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.sim import DemoFile
+from aas_plan.sim import DemoFile, DemoFileError
 from aas_plan.sim.retime import EDGE, SETTLE, Timing, carried, retime
 
 
@@ -108,22 +108,27 @@ def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
     from aas_plan.sim.state_segmenter import StateSegmenter
 
     bddl, report = generated["bowl"]
-    same = retime_file(report.path, tmp_path / "same.hdf5", Timing())
-    assert len(same.kept) == 2
+    same = retime_file(report.path, tmp_path / "same.hdf5", Timing(), demos=["demo_1"])
+    assert same.kept == ("demo_0",)  # the one asked for, renumbered in its new file
     with DemoFile(report.path) as a, DemoFile(tmp_path / "same.hdf5") as b:
-        for first, again in zip(a, b, strict=True):  # retimed by nothing: the very same states
-            assert np.array_equal(np.asarray(first.states)[:, 1:], np.asarray(again.states)[:, 1:])
+        # retimed by nothing: the very same states
+        assert np.array_equal(np.asarray(a["demo_1"].states)[:, 1:], np.asarray(b["demo_0"].states)[:, 1:])
     scene = load_bddl(bddl)
     found = plan(scene)
     kept = 0
-    variants = (("pauses", Timing(pauses=3)), ("slow", Timing(slow=1.6)), ("regrasp", Timing(regrasps=1)))
-    for name, timing in variants:
-        out = retime_file(report.path, tmp_path / f"{name}.hdf5", timing)
-        assert len(out.kept) + len(out.dropped) == 2
+    variants = (  # one re-simulation each, the two demos shared out
+        ("pauses", Timing(pauses=3), "demo_0"),
+        ("slow", Timing(slow=1.6), "demo_1"),
+        ("regrasp", Timing(regrasps=1), "demo_0"),
+    )
+    for name, timing, demo_id in variants:
+        out = retime_file(report.path, tmp_path / f"{name}.hdf5", timing, demos=[demo_id])
+        assert len(out.kept) + len(out.dropped) == 1
         if out.path is None:
             continue
         with DemoFile(out.path) as demos:
             for demo in demos:
+                assert demo.attrs["source_demo"] == demo_id
                 truth = Segmentation.from_data(demo.attrs["segmentation"])
                 assert truth.T == demo.T
                 # the lengths are human ones now: Stage III takes any, the cut is the test
@@ -134,6 +139,8 @@ def test_retimed_demos_replay_in_libero_and_segment_as_their_truth(
                 assert metrics.seq_acc == 1.0
                 assert metrics.iou >= 0.85, (name, found_cut, truth)
                 kept += 1
+    with pytest.raises(DemoFileError, match="no demo demo_7 in it; it has demo_0, demo_1"):
+        retime_file(report.path, tmp_path / "none.hdf5", Timing(), demos=["demo_7"])
     assert kept >= 2  # most retimed runs still succeed in LIBERO
 
 
@@ -147,9 +154,9 @@ def test_cli_perturb_writes_retimed_demos_and_never_overwrites_its_source(
     _, report = generated["bowl"]
     out = tmp_path / "human.hdf5"
     args = ["--pauses", "2", "--pause-frames", "10-20", "--slow", "1.3", "--regrasps", "1", "--seed", "4"]
-    assert main(["perturb", str(report.path), "-o", str(out), *args]) == 0
+    assert main(["perturb", str(report.path), "-o", str(out), *args, "--demo", "demo_0"]) == 0
     with DemoFile(out) as demos, DemoFile(report.path) as source:
-        assert len(demos) >= 1
+        assert len(demos) == 1
         for demo in demos:
             timing = json.loads(demo.attrs["timing"])  # dicts are stored as JSON, as LIBERO does
             assert timing["regrasps"] == 1 and timing["slow"] == 1.3 and timing["pause_frames"] == [10, 20]

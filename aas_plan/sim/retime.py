@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ import numpy as np
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.sim.demos import Demo, DemoFile, DemoRecord, write_demo_file
+from aas_plan.sim.demos import Demo, DemoFile, DemoFileError, DemoRecord, write_demo_file
 from aas_plan.sim.libero_env import recording_env
 from aas_plan.sim.proprio import with_proprio
 
@@ -195,19 +195,28 @@ def retime_file(
     out: str | os.PathLike[str],
     timing: Timing,
     domain: Domain = LIBERO_DOMAIN,
+    demos: Sequence[str] | None = None,
 ) -> RetimeReport:
     """Retime every demo of a generated file (each needs its ``segmentation``), re-simulate it, and
     write the ones LIBERO still judges a success to ``out`` with the ground truth carried along
-    (``segmentation``) and the timing used (``timing``)."""
+    (``segmentation``) and the timing used (``timing``). ``demos`` names the demos to retime (by
+    default every one); each keeps the seed of its place in the file either way."""
     records: list[DemoRecord] = []
     kept: list[str] = []
     dropped: list[str] = []
-    with DemoFile(source) as demos:
-        attrs = demos.attrs
-        for bddl in _bddl(demos):
+    with DemoFile(source) as file:
+        attrs = file.attrs
+        wanted = None if demos is None else set(demos)
+        unknown = sorted((wanted or set()) - {demo.demo_id for demo in file})
+        if unknown:
+            known = [demo.demo_id for demo in file]
+            raise DemoFileError(f"{source}: no demo {', '.join(unknown)} in it; it has {', '.join(known)}")
+        for bddl in _bddl(file):
             env, _ = recording_env(bddl)
             try:
-                for k, demo in enumerate(demos):
+                for k, demo in enumerate(file):
+                    if wanted is not None and demo.demo_id not in wanted:
+                        continue
                     raw = demo.attrs.get("segmentation")
                     if raw is None:
                         dropped.append(f"{demo.demo_id}: no ground-truth segmentation")
