@@ -12,13 +12,13 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 import pytest
 
 from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.sim import Replay
 from aas_plan.sim.libero_env import recording_env
+from aas_plan.sim.mj import is_hinge, is_slide
 from aas_plan.sim.replay import LEFT_FINGER, RIGHT_FINGER
 
 pytestmark = [pytest.mark.slow, pytest.mark.libero]
@@ -78,7 +78,7 @@ def _states(env: Any, scene: Scene, rng: np.random.Generator) -> Iterator[np.nda
                 yield state
     for j in range(model.njnt):
         if (
-            model.jnt_type[j] in (mujoco.mjtJoint.mjJNT_SLIDE, mujoco.mjtJoint.mjJNT_HINGE)
+            (is_slide(model, j) or is_hinge(model, j))
             and model.jnt_limited[j]
             and not model.joint(j).name.startswith("robot0")
         ):

@@ -6,7 +6,7 @@ in their own modules."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -36,8 +36,7 @@ from aas_plan.options.placing import DROP
 from aas_plan.options.pushing import push
 from aas_plan.options.side import side_pinch
 from aas_plan.options.world import World
-
-Policy = Callable[..., Iterator[Action]]
+from aas_plan.schema.domain import Policy
 
 LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window over a table zone
 MAX_LIFT = 0.30  # and on, to this much, while it still counts as where it was
