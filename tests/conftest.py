@@ -61,8 +61,9 @@ def _group(item: pytest.Item) -> str:
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Under pytest-xdist, keep a module's tests together (its module fixtures are built once),
     every test of a costly shared fixture (`SHARED`) on one worker, the longest groups first."""
-    if not config.pluginmanager.hasplugin("xdist") or not getattr(config.option, "numprocesses", None):
-        return
+    distributed = hasattr(config, "workerinput") or bool(getattr(config.option, "numprocesses", None))
+    if not config.pluginmanager.hasplugin("xdist") or not distributed:
+        return  # each worker collects the tests itself: it is there that the groups are set
     for item in items:
         item.add_marker(pytest.mark.xdist_group(_group(item)))
     rank = {group: i for i, group in enumerate(LONGEST)}
