@@ -38,18 +38,18 @@ def need_extra(module: str, extra: str) -> Any:
 
 #: Fixtures too costly to build on every worker when `make test` runs the suite on all cores
 #: (pytest-xdist, ``--dist loadgroup``): the tests that use one run on one worker.
-SHARED = ("classical_plans", "imaged_demo")
+SHARED = ("classical_plans", "imaged_demo", "generated")
 #: The longest groups (a minute or more on one core), handed out first so no worker is left
 #: with one of them at the end.
 LONGEST = (
+    "generated",
     "classical_plans",
     "tests/test_sim_predicates.py",
-    "tests/test_options.py",
-    "tests/test_retime.py",
     "imaged_demo",
     "tests/test_notebooks.py",
-    "tests/test_docs.py",
+    "tests/test_options.py",
     "tests/test_execute.py",
+    "tests/test_docs.py",
 )
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -282,9 +283,38 @@ def test_no_plan_when_the_search_space_is_exhausted() -> None:
     assert "search space exhausted" in result.reason
 
 
-def test_time_limit_gives_no_plan() -> None:
+def test_time_limit_gives_no_plan(monkeypatch: pytest.MonkeyPatch) -> None:
+    from collections import OrderedDict
+
+    from aas_plan.planning import planners
+
+    monkeypatch.setattr(planners, "_SOLVED", OrderedDict())  # not answered from an earlier search
     result = plan(_bundled("kitchen_bowl_in_drawer.bddl"), time_limit=0.0)
     assert isinstance(result, NoPlan) and result.reason == "no plan found within 0 s"
+    assert not planners._SOLVED  # and a search cut short is not kept
+    assert plan(_bundled("kitchen_bowl_in_drawer.bddl"))
+
+
+def test_a_problem_planned_again_is_not_searched_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    from collections import OrderedDict
+
+    from aas_plan.planning import planners
+
+    monkeypatch.setattr(planners, "_SOLVED", OrderedDict())
+    searched: list[str] = []
+    search = planners.search_pyperplan
+
+    def counted(domain: str, problem: str, deadline: float) -> Any:
+        searched.append(problem)
+        return search(domain, problem, deadline)
+
+    monkeypatch.setattr(planners, "search_pyperplan", counted)
+    first = plan(_bundled("kitchen_bowl_in_drawer.bddl"))
+    renamed = _bundled("kitchen_bowl_in_drawer.bddl", "(problem ", "(problem renamed_")
+    again = plan(renamed)
+    assert len(searched) == 1 and again.steps == first.steps and again.valid
+    other = plan(_bundled("tabletop_bowl_on_plate.bddl"))
+    assert len(searched) == 2 and other.steps != first.steps
 
 
 def test_goal_already_true_gives_an_empty_plan() -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
+from collections import OrderedDict
 from typing import Any
 
 from aas_plan.bddl.model import Scene
@@ -26,6 +27,12 @@ from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 #: Seconds a search may take before it gives up with a `NoPlan`.
 DEFAULT_TIME_LIMIT = 30.0
+
+#: pyperplan's answers by their PDDL (the problem's name aside), the latest `_SOLVED_MAX`: a
+#: problem planned again (another file of one task, a LIBERO-PRO language variant) is not
+#: searched again. A search cut short by its time limit is not kept.
+_SOLVED: OrderedDict[tuple[str, str], tuple[tuple[str, ...], ...] | None] = OrderedDict()
+_SOLVED_MAX = 1024
 
 
 class PlannerError(AASError, ValueError):
@@ -64,6 +71,19 @@ def search_pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[s
     if solution is None:
         return None
     return [tuple(op.name.strip("()").split()) for op in solution]
+
+
+def _search_once(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
+    """`search_pyperplan`, answered from `_SOLVED` when the same problem was searched before."""
+    key = (domain, problem.split("\n", 1)[-1])
+    if key not in _SOLVED:
+        found = search_pyperplan(domain, problem, deadline)
+        _SOLVED[key] = None if found is None else tuple(found)
+        if len(_SOLVED) > _SOLVED_MAX:
+            _SOLVED.popitem(last=False)
+    _SOLVED.move_to_end(key)
+    answer = _SOLVED[key]
+    return None if answer is None else list(answer)
 
 
 def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]] | None:
@@ -120,7 +140,7 @@ def plan(
     try:
         if planner == "pyperplan":
             deadline = time.monotonic() + time_limit
-            ground = search_pyperplan(domain_text(schema), problem_text(problem, schema.name), deadline)
+            ground = _search_once(domain_text(schema), problem_text(problem, schema.name), deadline)
         else:
             ground = _up_engine(planner.removeprefix("up:"), up, time_limit)
     except _OutOfTime:
