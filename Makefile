@@ -45,10 +45,11 @@ osmesa:
 	  echo "libosmesa6 is not installed: the camera-image test will fail (apt-get install libosmesa6)"
 
 # On every core (pytest-xdist): a module's tests, and those of a costly shared fixture, stay on
-# one worker (tests/conftest.py). PYTEST_WORKERS=0 runs them in this process.
+# one worker, the longest groups handed out first in conftest's order (tests/conftest.py; xdist
+# would otherwise put the groups with most tests first). PYTEST_WORKERS=0: all in this process.
 PYTEST_WORKERS ?= auto
 pytest: $(TEST) osmesa
-	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup
+	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup --no-loadscope-reorder
 
 test: lint typecheck pytest
 

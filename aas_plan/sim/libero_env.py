@@ -62,8 +62,9 @@ def quiet_observables(env: Any, keep: Sequence[str] = ()) -> None:
 def recording_env(bddl: str | os.PathLike[str], seed: int = 0) -> tuple[Any, str]:
     """``(env, xml)``: a LIBERO ``ControlEnv`` for the task, reset with ``seed``, then rebuilt
     from the XML saved after that reset with the reset state restored (LIBERO's
-    DataCollectionWrapper does the same), so recorded states and ``xml`` belong together."""
-    env = control_env(bddl, use_camera_obs=False, has_offscreen_renderer=False, has_renderer=False)
+    DataCollectionWrapper does the same), so recorded states and ``xml`` belong together. Built
+    by `libero_env` (no recompile at the reset), with robosuite's observables on."""
+    env = libero_env(bddl)
     env.seed(seed)
     env.reset()
     xml = env.sim.model.get_xml()
