@@ -20,18 +20,10 @@ from aas_plan.schema.model import Lit, Operator, Schema
 _DEPTH = 2
 
 
-def _is_a(schema: Schema, typ: str | None, wanted: str) -> bool:
-    while typ is not None:
-        if typ == wanted:
-            return True
-        typ = schema.types.get(typ)
-    return False
-
-
 def _members(problem: Problem, schema: Schema) -> dict[str, frozenset[str]]:
     """Each type's objects, its subtypes' included."""
     return {
-        typ: frozenset(name for name, of in problem.objects.items() if _is_a(schema, of, typ))
+        typ: frozenset(name for name, of in problem.objects.items() if schema.is_a(of, typ))
         for typ in schema.types
     }
 
@@ -108,7 +100,7 @@ class _Why:
         for param in op.params:
             if param.name in binding:
                 typ = self.problem.objects.get(binding[param.name])
-                if not _is_a(self.schema, typ, param.type):
+                if not self.schema.is_a(typ, param.type):
                     arg = binding[param.name]
                     return f"{op.name} takes a {param.type} as {param.name}, and {arg} is a {typ}"
         for pre in (p for p in op.pre if p.positive):

@@ -221,6 +221,13 @@ class Schema(_Frozen):
                 return op
         raise KeyError(f"unknown operator {name!r}; the schema has {[o.name for o in self.operators]}")
 
+    def is_a(self, typ: str | None, wanted: str) -> bool:
+        """Whether type ``typ`` is ``wanted`` or one of its subtypes (None, an unknown object's
+        type, is none)."""
+        while typ is not None and typ != wanted:
+            typ = self.types.get(typ)
+        return typ == wanted
+
     def lets_go(self, op: Operator) -> bool:
         """Whether the option ends empty-handed (it adds no `holding`): it has ended only once
         the hand is clear of everything as well."""

@@ -36,7 +36,7 @@ from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import Fact
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
-from aas_plan.schema.model import Predicate, Reading, Schema
+from aas_plan.schema.model import Predicate, Reading
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.replay import Replay
 
@@ -171,14 +171,6 @@ def abstract_trace(
     return out
 
 
-def _is_a(problem: Problem, schema: Schema, name: str, typ: str) -> bool:
-    """Whether object ``name`` is of type ``typ`` (or a subtype)."""
-    here: str | None = problem.objects.get(name)
-    while here is not None and here != typ:
-        here = schema.types.get(here)
-    return here == typ
-
-
 def observable_facts(problem: Problem, domain: Domain = LIBERO_DOMAIN) -> set[Fact]:
     """Every ground observable fact the planner's model can speak of: things on supports, in
     containers (not "in" a table area, which LIBERO's box test also grants), held, and the
@@ -204,7 +196,7 @@ def observable_facts(problem: Problem, domain: Domain = LIBERO_DOMAIN) -> set[Fa
     facts = {f for f in facts if f[0] in names}
     for pred in schema.predicates:
         if pred.reading is Reading.CUSTOM:
-            typed = [[n for n in problem.objects if _is_a(problem, schema, n, p.type)] for p in pred.params]
+            typed = [[n for n, t in problem.objects.items() if schema.is_a(t, p.type)] for p in pred.params]
             facts |= {(pred.name, *args) for args in product(*typed) if len(set(args)) == len(args)}
     observable = {p.name for p in schema.predicates if p.reading is not Reading.STATIC}
     facts |= {f for f in (*problem.init, *problem.goal) if f[0] in observable}
