@@ -23,6 +23,7 @@ from aas_plan import (
 )
 from aas_plan.domain import scene_problem
 from aas_plan.planning.validation import check_plan
+from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -284,11 +285,10 @@ def test_no_plan_when_the_search_space_is_exhausted() -> None:
 
 
 def test_time_limit_gives_no_plan(monkeypatch: pytest.MonkeyPatch) -> None:
-    from collections import OrderedDict
-
     from aas_plan.planning import planners
+    from aas_plan.planning.memo import Memo
 
-    monkeypatch.setattr(planners, "_SOLVED", OrderedDict())  # not answered from an earlier search
+    monkeypatch.setattr(planners, "_SOLVED", Memo(8))  # not answered from an earlier search
     result = plan(_bundled("kitchen_bowl_in_drawer.bddl"), time_limit=0.0)
     assert isinstance(result, NoPlan) and result.reason == "no plan found within 0 s"
     assert not planners._SOLVED  # and a search cut short is not kept
@@ -296,11 +296,10 @@ def test_time_limit_gives_no_plan(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_a_problem_planned_again_is_not_searched_again(monkeypatch: pytest.MonkeyPatch) -> None:
-    from collections import OrderedDict
-
     from aas_plan.planning import planners
+    from aas_plan.planning.memo import Memo
 
-    monkeypatch.setattr(planners, "_SOLVED", OrderedDict())
+    monkeypatch.setattr(planners, "_SOLVED", Memo(8))
     searched: list[str] = []
     search = planners.search_pyperplan
 
@@ -343,6 +342,28 @@ def test_validator_rejects_a_broken_plan() -> None:
     assert check_plan(to_up(scene), ground).valid
     verdict = check_plan(to_up(scene), ground[1:])  # skip opening the drawer
     assert not verdict.valid and verdict.reason
+
+
+def test_a_plan_checked_again_is_not_simulated_again(monkeypatch: pytest.MonkeyPatch) -> None:
+    from aas_plan.planning import validation
+    from aas_plan.planning.memo import Memo
+
+    monkeypatch.setattr(validation, "_CHECKED", Memo(8))
+    simulated: list[list[tuple[str, ...]]] = []
+    check = validation.check_plan
+
+    def counted(up: Any, ground: list[tuple[str, ...]]) -> Any:
+        simulated.append(ground)
+        return check(up, ground)
+
+    monkeypatch.setattr(validation, "check_plan", counted)
+    scene = _bundled("kitchen_bowl_in_drawer.bddl")
+    optimal, htn = plan(scene), plan(scene, planner="htn")
+    assert htn.steps == optimal.steps and htn.valid and len(simulated) == 1
+    ground = [(s.op, *s.ground) for s in optimal.steps]
+    problem = scene_problem(scene)
+    broken = validation.check_problem_plan(LIBERO_DOMAIN.schema, problem, ground[1:])  # no drawer opened
+    assert not broken.valid and len(simulated) == 2  # another plan is checked
 
 
 @pytest.mark.libero

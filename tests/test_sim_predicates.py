@@ -17,7 +17,7 @@ import pytest
 
 from aas_plan import BDDLWarning, Scene, load_bddl
 from aas_plan.sim import Replay
-from aas_plan.sim.libero_env import recording_env
+from aas_plan.sim.libero_env import libero_env
 from aas_plan.sim.mj import is_hinge, is_slide
 from aas_plan.sim.replay import LEFT_FINGER, RIGHT_FINGER
 
@@ -118,8 +118,10 @@ def agreement(libero_task: Callable[[str, str], Path]) -> dict[str, Any]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BDDLWarning)
             scene = load_bddl(path)
-        env, xml = recording_env(path, seed=0)  # both sides then use the saved model
-        replay = Replay.from_xml(xml, scene)
+        env = libero_env(path)
+        env.seed(0)
+        env.reset()
+        replay = Replay(env.sim.model._model, scene)  # both sides read the one model LIBERO built
         atoms = [a for a in replay.ground_atoms() if a[0] not in ("grasped", "handempty")]
         goal = {(a.predicate, *a.args) for a in scene.goal_atoms()}
         for state in _states(env, scene, rng):

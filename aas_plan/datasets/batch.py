@@ -11,6 +11,7 @@ import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -161,29 +162,38 @@ class BackendError(AASError, RuntimeError):
 Job = Callable[[str, dict[str, Any] | None], Any]
 
 
-def _in_processes(
-    files: list[str], workers: int, job: Job = _slice, bounds: dict[str, Any] | None = None
-) -> Iterator[tuple[str, Any]]:
-    """Run ``job`` on each file in this process (one worker) or a process pool, yielding as each
-    finishes."""
+Run = Callable[[list[str], Job, dict[str, Any] | None], Iterator[tuple[str, Any]]]
+
+
+@contextmanager
+def _in_processes(workers: int) -> Iterator[Run]:
+    """Jobs in this process (one worker) or in one process pool kept for the whole batch (both
+    passes: its workers' imports stay warm), yielding as each finishes."""
     if workers <= 1:
-        for path in files:
-            yield path, job(path, bounds)
+
+        def inline(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
+            for path in files:
+                yield path, job(path, bounds)
+
+        yield inline
         return
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(job, path, bounds): path for path in files}
-        for future in as_completed(futures):
-            try:
-                yield futures[future], future.result()
-            except Exception as err:  # the worker itself died (a crash in native code, memory)
-                yield futures[future], f"worker failed: {type(err).__name__}: {err}"
+
+        def pooled(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
+            futures = {pool.submit(job, path, bounds): path for path in files}
+            for future in as_completed(futures):
+                try:
+                    yield futures[future], future.result()
+                except Exception as err:  # the worker itself died (a crash in native code, memory)
+                    yield futures[future], f"worker failed: {type(err).__name__}: {err}"
+
+        yield pooled
 
 
-def _on_ray(
-    files: list[str], workers: int, job: Job = _slice, bounds: dict[str, Any] | None = None
-) -> Iterator[tuple[str, Any]]:
-    """Run ``job`` on the files as Ray tasks: on the cluster already joined, else on a local one of
-    ``workers`` CPUs started here (and shut down at the end)."""
+@contextmanager
+def _on_ray(workers: int) -> Iterator[Run]:
+    """Jobs as Ray tasks: on the cluster already joined, else on a local one of ``workers`` CPUs
+    started here once for the whole batch (both passes) and shut down at the end."""
     try:
         import ray
     except ImportError as err:
@@ -191,7 +201,8 @@ def _on_ray(
     started = not ray.is_initialized()
     if started:
         ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
-    try:
+
+    def tasks(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
         task = ray.remote(num_cpus=1)(job)
         pending = {task.remote(path, bounds): path for path in files}
         while pending:
@@ -202,6 +213,9 @@ def _on_ray(
             except Exception as err:  # the Ray worker itself died
                 result = f"worker failed: {type(err).__name__}: {err}"
             yield path, result
+
+    try:
+        yield tasks
     finally:
         if started:
             ray.shutdown()
@@ -233,19 +247,19 @@ def run_batch(
     files = demo_files(folder, out)
     report = BatchReport()
     done: dict[str, SliceResult | str] = {}
-    run = _on_ray if backend == "ray" else _in_processes
     start = time.perf_counter()
     fitted = durations is None
-    if durations is None:
-        per_file = [found for _, found in run(files, workers, _cut) if not isinstance(found, str)]
-        cuts = [c for _, found in per_file for c in found]
-        tasks = [task for task, found in per_file for _ in found]
-        durations = DurationModel.from_schema().fit(cuts, tasks=tasks)
-    report.durations = durations.to_data()
-    for path, result in run(files, workers, _slice, report.durations):
-        done[path] = result
-        if progress:
-            progress(path, result)
+    with (_on_ray if backend == "ray" else _in_processes)(workers) as run:
+        if durations is None:
+            per_file = [found for _, found in run(files, _cut, None) if not isinstance(found, str)]
+            cuts = [c for _, found in per_file for c in found]
+            tasks = [task for task, found in per_file for _ in found]
+            durations = DurationModel.from_schema().fit(cuts, tasks=tasks)
+        report.durations = durations.to_data()
+        for path, result in run(files, _slice, report.durations):
+            done[path] = result
+            if progress:
+                progress(path, result)
     for path in files:  # in file order, so the dataset's order does not depend on the workers
         result = done[path]
         if isinstance(result, str):

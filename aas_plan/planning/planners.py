@@ -8,31 +8,29 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from collections import OrderedDict
 from typing import Any
 
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.parser import load_bddl
 from aas_plan.domain.facts import Problem
-from aas_plan.domain.pddl import domain_text, problem_text
+from aas_plan.domain.pddl import problem_text
 from aas_plan.domain.up import up_problem
 from aas_plan.errors import AASError
 from aas_plan.planning.diagnose import reachable_problem
+from aas_plan.planning.memo import Memo, pddl_key
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
 from aas_plan.planning.tree import decompose
-from aas_plan.planning.validation import check_plan
+from aas_plan.planning.validation import check_problem_plan
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
 #: Seconds a search may take before it gives up with a `NoPlan`.
 DEFAULT_TIME_LIMIT = 30.0
 
-#: pyperplan's answers by their PDDL (the problem's name aside), the latest `_SOLVED_MAX`: a
-#: problem planned again (another file of one task, a LIBERO-PRO language variant) is not
-#: searched again. A search cut short by its time limit is not kept.
-_SOLVED: OrderedDict[tuple[str, str], tuple[tuple[str, ...], ...] | None] = OrderedDict()
-_SOLVED_MAX = 1024
+#: pyperplan's answers by the problem's PDDL (`pddl_key`). A search cut short by its time limit
+#: raises, so it is not kept.
+_SOLVED: Memo[tuple[str, str], tuple[tuple[str, ...], ...] | None] = Memo(1024)
 
 
 class PlannerError(AASError, ValueError):
@@ -73,17 +71,8 @@ def search_pyperplan(domain: str, problem: str, deadline: float) -> list[tuple[s
     return [tuple(op.name.strip("()").split()) for op in solution]
 
 
-def _search_once(domain: str, problem: str, deadline: float) -> list[tuple[str, ...]] | None:
-    """`search_pyperplan`, answered from `_SOLVED` when the same problem was searched before."""
-    key = (domain, problem.split("\n", 1)[-1])
-    if key not in _SOLVED:
-        found = search_pyperplan(domain, problem, deadline)
-        _SOLVED[key] = None if found is None else tuple(found)
-        if len(_SOLVED) > _SOLVED_MAX:
-            _SOLVED.popitem(last=False)
-    _SOLVED.move_to_end(key)
-    answer = _SOLVED[key]
-    return None if answer is None else list(answer)
+def _frozen(ground: list[tuple[str, ...]] | None) -> tuple[tuple[str, ...], ...] | None:
+    return None if ground is None else tuple(ground)
 
 
 def _up_engine(engine: str, up: Any, time_limit: float) -> list[tuple[str, ...]] | None:
@@ -136,13 +125,14 @@ def plan(
     if isinstance(problem, NoPlan):
         return problem
     task = problem.task
-    up = up_problem(schema, problem)
     try:
         if planner == "pyperplan":
-            deadline = time.monotonic() + time_limit
-            ground = _search_once(domain_text(schema), problem_text(problem, schema.name), deadline)
+            key = pddl_key(schema, problem)
+            text, deadline = problem_text(problem, schema.name), time.monotonic() + time_limit
+            found = _SOLVED.get(key, lambda: _frozen(search_pyperplan(key[0], text, deadline)))
+            ground = None if found is None else list(found)
         else:
-            ground = _up_engine(planner.removeprefix("up:"), up, time_limit)
+            ground = _up_engine(planner.removeprefix("up:"), up_problem(schema, problem), time_limit)
     except _OutOfTime:
         return NoPlan(task=task, planner=planner, reason=f"no plan found within {time_limit:g} s")
     if ground is None:
@@ -153,5 +143,5 @@ def plan(
         language=problem.language,
         planner=planner,
         steps=steps_of(schema, problem, ground),
-        validation=check_plan(up, ground),
+        validation=check_problem_plan(schema, problem, ground),
     )

@@ -6,12 +6,11 @@ from dataclasses import dataclass
 
 from aas_plan.bddl.model import Scene
 from aas_plan.domain.facts import Problem
-from aas_plan.domain.up import up_problem
 from aas_plan.htn.decompose import TaskNode, decompose_problem, leaves
 from aas_plan.planning.diagnose import reachable_problem
 from aas_plan.planning.result import NoPlan, Plan
 from aas_plan.planning.steps import steps_of
-from aas_plan.planning.validation import check_plan
+from aas_plan.planning.validation import check_problem_plan
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 
@@ -77,6 +76,6 @@ def decompose(source: Scene | Problem, domain: Domain = LIBERO_DOMAIN) -> TaskTr
         language=problem.language,
         planner="htn",
         steps=steps_of(schema, problem, ground),
-        validation=check_plan(up_problem(schema, problem), ground),
+        validation=check_problem_plan(schema, problem, ground),
     )
     return TaskTree(task=task, roots=roots, plan=plan)
