@@ -51,7 +51,10 @@ PYTEST_WORKERS ?= auto
 pytest: $(TEST) osmesa
 	AAS_REQUIRE_LIBERO=1 $(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadgroup --no-loadscope-reorder
 
-test: lint typecheck pytest
+# ruff first (seconds), then mypy beside the suite: on a fresh clone mypy takes ~20 s of one
+# core, which the suite's workers would otherwise wait for. Either failing fails `make test`.
+test: lint
+	@$(MAKE) --no-print-directory -j2 typecheck pytest
 
 bench: $(TEST)
 	$(BIN)/python benchmarks/parse.py

@@ -37,17 +37,18 @@ def need_extra(module: str, extra: str) -> Any:
 
 
 #: Fixtures too costly to build on every worker when `make test` runs the suite on all cores
-#: (pytest-xdist, ``--dist loadgroup``): the tests that use one run on one worker.
-SHARED = ("classical_plans", "imaged_demo", "generated")
+#: (pytest-xdist, ``--dist loadgroup``), each with its group: the tests that use one run on one
+#: worker. The generated demos, with and without images, are one group, for some tests use both
+#: (in two groups, one of them would be built again on the other worker).
+SHARED = {"classical_plans": "classical_plans", "imaged_demo": "demos", "generated": "demos"}
 #: The longest groups (a minute or more on one core), handed out first so no worker is left
 #: with one of them at the end.
 LONGEST = (
-    "generated",
+    "demos",
     "classical_plans",
-    "tests/test_sim_predicates.py",
-    "imaged_demo",
-    "tests/test_notebooks.py",
     "tests/test_options.py",
+    "tests/test_notebooks.py",
+    "tests/test_sim_predicates.py",
     "tests/test_execute.py",
     "tests/test_docs.py",
 )
@@ -55,7 +56,7 @@ LONGEST = (
 
 def _group(item: pytest.Item) -> str:
     names = getattr(item, "fixturenames", ())
-    return next((name for name in SHARED if name in names), item.nodeid.split("::")[0])
+    return next((group for name, group in SHARED.items() if name in names), item.nodeid.split("::")[0])
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
