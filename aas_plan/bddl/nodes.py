@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
-from typing import Annotated, Any, ClassVar, Generic, NoReturn, TypeVar, get_args
+from typing import Annotated, Any, ClassVar, Generic, NamedTuple, NoReturn, TypeVar, get_args
 
 from pydantic import (
     BaseModel,
@@ -50,9 +49,9 @@ K = TypeVar("K")
 V = TypeVar("V")
 
 
-@dataclass(frozen=True, slots=True)
-class Span:
-    """Where a node came from: 1-based line and column of its first and last character."""
+class Span(NamedTuple):
+    """Where a node came from: 1-based line and column of its first character, and of the one
+    after its last. A named tuple: a parse makes one per word, so it must be cheap to build."""
 
     line: int
     column: int

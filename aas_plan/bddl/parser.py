@@ -6,12 +6,10 @@ semantic errors (names, arity, ranges …) come from `aas_plan.bddl.check`.
 
 from __future__ import annotations
 
-import ast
-import math
 import os
 import re
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -19,45 +17,18 @@ from typing import Any
 from lark import Lark, Token, Transformer, UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 from lark.exceptions import UnexpectedEOF
 
+from aas_plan.bddl import build, quick
 from aas_plan.bddl.check import scene_issues
 from aas_plan.bddl.errors import BDDLError, BDDLWarning
 from aas_plan.bddl.model import Scene
-from aas_plan.bddl.nodes import (
-    DEFAULT_RGBA,
-    DEFAULT_YAW,
-    And,
-    Atom,
-    FrozenDict,
-    Not,
-    Or,
-    Region,
-    Span,
-    formula_depth,
-)
+from aas_plan.bddl.nodes import And, Atom, Not, Or, Region
 
 GRAMMAR = Path(__file__).with_name("bddl.lark")
 
-#: Goals nested deeper than this are refused (LIBERO's are two levels deep).
-MAX_GOAL_DEPTH = 32
-
 _ASCII_LOWER = str.maketrans("ABCDEFGHIJKLMNOPQRSTUVWXYZ", "abcdefghijklmnopqrstuvwxyz")
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)(e[-+]?\d+)?")
 
-_SECTION_KEYWORDS = {
-    "PROBLEM": "problem",
-    "DOMAIN": ":domain",
-    "REQUIREMENTS": ":requirements",
-    "LANGUAGE": ":language",
-    "REGIONS": ":regions",
-    "FIXTURES": ":fixtures",
-    "OBJECTS": ":objects",
-    "OBJ_OF_INTEREST": ":obj_of_interest",
-    "INIT": ":init",
-    "GOAL": ":goal",
-}
-_REGION_KEYS = {"TARGET": ":target", "RANGES": ":ranges", "YAW_ROTATION": ":yaw_rotation", "RGBA": ":rgba"}
 _TERMINAL_TEXT = {
-    **{k: repr(v) for k, v in {**_SECTION_KEYWORDS, **_REGION_KEYS}.items()},
+    **{k: repr(v) for k, v in {**build.SECTION_KEYWORDS, **build.REGION_KEYS}.items()},
     "DEFINE": "'define'",
     "AND": "'and'",
     "OR": "'or'",
@@ -73,232 +44,86 @@ _TERMINAL_TEXT = {
 _END = {"$END", "<END-OF-FILE>"}
 
 
-class _Located(Exception):
-    """A semantic error found while parsing; `parse_bddl` adds the file and excerpt."""
-
-    def __init__(self, message: str, span: Span | None, expected: Iterable[str] = ()) -> None:
-        super().__init__(message)
-        self.message, self.span, self.expected = message, span, tuple(expected)
+def _word(token: Token) -> build.Word:
+    return str(token), token.line or 1, token.column or 1
 
 
-def _span(token: Token) -> Span:
-    return Span(token.line or 1, token.column or 1, token.end_line or 1, token.end_column or 1)
+def _words(tokens: list[Token]) -> list[build.Word]:
+    return [(str(t), t.line or 1, t.column or 1) for t in tokens]
 
 
-def _number(token: Token) -> float:
-    if not _NUMBER.fullmatch(token):
-        raise _Located(f"expected a number, got {str(token)!r}", _span(token), ("a number",))
-    return float(token)
-
-
-_SAFE_NODES = (
-    ast.Expression,
-    ast.BinOp,
-    ast.UnaryOp,
-    ast.Constant,
-    ast.Name,
-    ast.Load,
-    ast.Add,
-    ast.Sub,
-    ast.Mult,
-    ast.Div,
-    ast.UAdd,
-    ast.USub,
-)
-
-
-def _angle(token: Token) -> float:
-    """A yaw value: a number or arithmetic on numbers and ``pi`` (LIBERO ``eval``s these)."""
-    if _NUMBER.fullmatch(token):
-        return float(token)
-    try:
-        tree = ast.parse(str(token), mode="eval")
-        ok = all(
-            isinstance(n, _SAFE_NODES) and (not isinstance(n, ast.Name) or n.id == "pi")
-            for n in ast.walk(tree)
-        ) and all(not isinstance(n, ast.Constant) or type(n.value) in (int, float) for n in ast.walk(tree))
-        value = eval(compile(tree, "<yaw>", "eval"), {"__builtins__": {}}, {"pi": math.pi}) if ok else None
-    except (SyntaxError, ValueError, ZeroDivisionError, OverflowError, RecursionError, MemoryError):
-        value = None
-    if not isinstance(value, int | float) or not math.isfinite(value):
-        raise _Located(
-            f"expected an angle (a number or an expression of numbers and pi), got {str(token)!r}",
-            _span(token),
-            ("a number", "an expression with pi"),
-        )
-    return float(value)
-
-
-def _tuple_of(
-    numbers: tuple[Token, list[Token]], size: int, what: str, convert: Callable[[Token], float] = _number
-) -> tuple[float, ...]:
-    lpar, words = numbers
-    if len(words) != size:
-        raise _Located(f"{what} needs {size} numbers, got {len(words)}", _span(lpar), (f"{size} numbers",))
-    return tuple(convert(w) for w in words)
+def _numbers(item: tuple[Token, list[Token]]) -> build.Numbers:
+    return _word(item[0]), _words(item[1])
 
 
 class _ToScene(Transformer[Token, Any]):
-    """Builds model nodes as LALR reduces rules. Stateless: one instance serves every parse."""
+    """Hands each rule's words to `aas_plan.bddl.build` as LALR reduces it. Stateless."""
 
     def start(self, items: list[Any]) -> Scene:
-        define, sections = items[0], items[1:]
-        seen: dict[str, Token] = {}
-        fields: dict[str, Any] = {}
-        for keyword, payload in sections:
-            if keyword.type in seen:
-                first = seen[keyword.type]
-                raise _Located(
-                    f"duplicate section {_SECTION_KEYWORDS[keyword.type]!r} "
-                    f"(first given at line {first.line})",
-                    _span(keyword),
-                )
-            seen[keyword.type] = keyword
-            fields.update(payload)
-        if "PROBLEM" not in seen:
-            raise _Located("missing (problem NAME)", _span(define), ("(problem NAME)",))
-        if "GOAL" not in seen:
-            raise _Located("missing (:goal …) section", _span(define), ("(:goal …)",))
-        self._check_declarations(fields)
-        private = {k: fields.pop(k) for k in list(fields) if k.startswith("_")}
-        scene = Scene.model_construct(span=_span(define), **fields)
-        scene._name_spans = private.get("_name_spans", {})
-        scene._interest_spans = private.get("_interest_spans", ())
-        scene._domain_span = private.get("_domain_span")
-        return scene
+        return build.scene(_word(items[0]), items[1:])
 
-    @staticmethod
-    def _check_declarations(fields: dict[str, Any]) -> None:
-        spans: dict[str, Span] = {}
-        decls: dict[str, dict[str, str]] = {}
-        for section in ("fixtures", "objects"):
-            table: dict[str, str] = {}
-            for name, category in fields.pop(f"_{section}", ()):
-                if name in spans:
-                    first = spans[name]
-                    other = "fixture" if name in decls.get("fixtures", {}) else "object"
-                    raise _Located(
-                        f"duplicate name {str(name)!r}: already declared as {other} at line {first.line}",
-                        _span(name),
-                    )
-                spans[name] = _span(name)
-                table[str(name)] = str(category)
-            decls[section] = table
-            fields[section] = FrozenDict(table)
-        fields["_name_spans"] = spans
+    def problem(self, items: list[Token]) -> build.Section:
+        return build.problem(_word(items[0]), _word(items[1]))
 
-    # -- sections: each returns (keyword token, {field: value}) -------------------------
+    def domain(self, items: list[Token]) -> build.Section:
+        return build.domain(_word(items[0]), _word(items[1]))
 
-    def problem(self, items: list[Token]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"problem": str(items[1])}
+    def requirements(self, items: list[Token]) -> build.Section:
+        return build.requirements(_word(items[0]), _words(items[1:]))
 
-    def domain(self, items: list[Token]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"domain": str(items[1]), "_domain_span": _span(items[1])}
+    def language(self, items: list[Token]) -> build.Section:
+        return build.language(_word(items[0]), _words(items[1:]))
 
-    def requirements(self, items: list[Token]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"requirements": tuple(str(w) for w in items[1:])}
-
-    def language(self, items: list[Token]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"language": " ".join(w.lower() for w in items[1:])}
-
-    def regions(self, items: list[Any]) -> tuple[Token, dict[str, Any]]:
-        table: dict[str, Region] = {}
-        for region in items[1:]:
-            if region.key in table:
-                first = table[region.key].span
-                raise _Located(
-                    f"duplicate region {region.key!r}"
-                    + (f" (first defined at line {first.line})" if first else ""),
-                    region.span,
-                )
-            table[region.key] = region
-        return items[0], {"regions": FrozenDict(table)}
+    def regions(self, items: list[Any]) -> build.Section:
+        return build.regions(_word(items[0]), items[1:])
 
     def region(self, items: list[Any]) -> Region:
-        name, keys = items[0], items[1:]
-        fields: dict[str, Any] = {}
-        for keyword, key, value, spans in keys:
-            if key in fields:
-                raise _Located(f"duplicate {keyword!s} in region {str(name)!r}", _span(keyword))
-            fields[key] = value
-            if spans is not None:
-                fields[spans[0]] = spans[1]
-        if "target" not in fields:
-            raise _Located(f"region {str(name)!r} has no (:target NAME)", _span(name), ("(:target NAME)",))
-        fields.setdefault("yaw_rotation", DEFAULT_YAW)
-        fields.setdefault("rgba", DEFAULT_RGBA)
-        fields.setdefault("ranges", ())
-        fields.setdefault("range_spans", ())
-        return Region.model_construct(name=str(name), span=_span(name), **fields)
+        return build.region(_word(items[0]), items[1:])
 
-    def target(self, items: list[Token]) -> tuple[Token, str, str, tuple[str, Span]]:
-        return items[0], "target", str(items[1]), ("target_span", _span(items[1]))
+    def target(self, items: list[Token]) -> build.RegionKey:
+        return build.target(_word(items[0]), _word(items[1]))
 
-    def ranges(self, items: list[Any]) -> tuple[Token, str, Any, tuple[str, Any]]:
-        values, spans = [], []
-        for numbers in items[1:]:
-            box = _tuple_of(numbers, 4, "a range (x_min y_min x_max y_max)")
-            values.append(box)
-            spans.append(_span(numbers[0]))
-        return items[0], "ranges", tuple(values), ("range_spans", tuple(spans))
+    def ranges(self, items: list[Any]) -> build.RegionKey:
+        return build.ranges(_word(items[0]), [_numbers(n) for n in items[1:]])
 
-    def yaw_rotation(self, items: list[Any]) -> tuple[Token, str, Any, None]:
-        if len(items) != 2:
-            span = _span(items[2][0]) if len(items) > 2 else _span(items[0])
-            raise _Located("':yaw_rotation' takes exactly one (min max) pair", span, ("((min max))",))
-        return items[0], "yaw_rotation", _tuple_of(items[1], 2, "a yaw rotation (min max)", _angle), None
+    def yaw_rotation(self, items: list[Any]) -> build.RegionKey:
+        return build.yaw_rotation(_word(items[0]), [_numbers(n) for n in items[1:]])
 
-    def rgba(self, items: list[Any]) -> tuple[Token, str, Any, None]:
-        return items[0], "rgba", _tuple_of(items[1], 4, "an rgba colour (r g b a)"), None
+    def rgba(self, items: list[Any]) -> build.RegionKey:
+        return build.rgba(_word(items[0]), _numbers(items[1]))
 
     def numbers(self, items: list[Token]) -> tuple[Token, list[Token]]:
         return items[0], items[1:]
 
-    def fixtures(self, items: list[Any]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"_fixtures": [pair for group in items[1:] for pair in group]}
+    def fixtures(self, items: list[Any]) -> build.Section:
+        return build.declarations(_word(items[0]), [pair for group in items[1:] for pair in group])
 
-    def objects(self, items: list[Any]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"_objects": [pair for group in items[1:] for pair in group]}
+    objects = fixtures
 
-    def typed(self, items: list[Token]) -> list[tuple[Token, Token]]:
-        category = items[-1]
-        return [(name, category) for name in items[:-2]]
+    def typed(self, items: list[Token]) -> list[tuple[build.Word, build.Word]]:
+        category = _word(items[-1])
+        return [(_word(name), category) for name in items[:-2]]
 
-    def obj_of_interest(self, items: list[Token]) -> tuple[Token, dict[str, Any]]:
-        names = items[1:]
-        return items[0], {
-            "obj_of_interest": tuple(str(n) for n in names),
-            "_interest_spans": tuple(_span(n) for n in names),
-        }
+    def obj_of_interest(self, items: list[Token]) -> build.Section:
+        return build.obj_of_interest(_word(items[0]), _words(items[1:]))
 
-    def init(self, items: list[Any]) -> tuple[Token, dict[str, Any]]:
-        return items[0], {"init": tuple(items[1:])}
+    def init(self, items: list[Any]) -> build.Section:
+        return build.init(_word(items[0]), items[1:])
 
-    def goal(self, items: list[Any]) -> tuple[Token, dict[str, Any]]:
-        formula = items[1]
-        if formula_depth(formula) > MAX_GOAL_DEPTH:
-            raise _Located(f"goal nested deeper than {MAX_GOAL_DEPTH} levels", _span(items[0]))
-        return items[0], {"goal": formula}
-
-    # -- formulas ------------------------------------------------------------------------
+    def goal(self, items: list[Any]) -> build.Section:
+        return build.goal(_word(items[0]), items[1])
 
     def atom(self, items: list[Token]) -> Atom:
-        head = items[0]
-        return Atom.model_construct(
-            predicate=str(head),
-            args=tuple(str(a) for a in items[1:]),
-            span=_span(head),
-            arg_spans=tuple(_span(a) for a in items[1:]),
-        )
+        return build.atom(_word(items[0]), _words(items[1:]))
 
     def and_(self, items: list[Any]) -> And:
-        return And.model_construct(children=tuple(items[1:]), span=_span(items[0]))
+        return build.and_(_word(items[0]), items[1:])
 
     def or_(self, items: list[Any]) -> Or:
-        return Or.model_construct(children=tuple(items[1:]), span=_span(items[0]))
+        return build.or_(_word(items[0]), items[1:])
 
     def not_(self, items: list[Any]) -> Not:
-        return Not.model_construct(child=items[1], span=_span(items[0]))
+        return build.not_(_word(items[0]), items[1])
 
 
 @lru_cache(maxsize=1)
@@ -325,9 +150,9 @@ def _word_at(text: str, pos: int) -> str:
 
 
 def _syntax_message(found: str, expected: set[str], raw: str = "") -> str:
-    if expected and expected <= set(_SECTION_KEYWORDS) and raw.startswith(":"):
+    if expected and expected <= set(build.SECTION_KEYWORDS) and raw.startswith(":"):
         return f"unknown section {raw!r}"
-    if expected and expected <= set(_REGION_KEYS) and raw.startswith(":"):
+    if expected and expected <= set(build.REGION_KEYS) and raw.startswith(":"):
         return f"unknown region key {raw!r}"
     if expected and expected <= _END:
         return f"unexpected {found} after the end of (define …): unbalanced parentheses"
@@ -396,10 +221,10 @@ def parse_bddl(text: str, source: str | os.PathLike[str] | None = None, *, stric
     are `BDDLWarning`s, or errors with ``strict=True``. ``source`` names the file in messages.
     """
     file = os.fspath(source) if source is not None else None
-    lexed = text.translate(_ASCII_LOWER)
+    lexed = text.lower() if text.isascii() else text.translate(_ASCII_LOWER)
     try:
-        scene = _parser().parse(lexed)
-    except _Located as err:
+        scene = quick.read(lexed) or _parser().parse(lexed)
+    except build.Located as err:
         raise BDDLError.at(err.span, err.message, file=file, text=text, expected=err.expected) from None
     except (UnexpectedInput, UnexpectedEOF) as err:
         raise _syntax_error(err, text, file) from None
