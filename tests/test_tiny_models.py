@@ -164,6 +164,13 @@ def test_vectorised_atoms_agree_with_the_scalar_path(tiny: tuple[mujoco.MjModel,
         ]
     # the states are varied enough that both values occur for most atoms
     assert (table.values.any(axis=0) & ~table.values.all(axis=0)).sum() >= len(atoms) // 3
+    # asked alone, each predicate's atoms (which read only joints, or poses, or contacts too)
+    # give the same columns, and leave the replay in the last state, as set_state would
+    for predicate in sorted({a[0] for a in atoms}):
+        index = [j for j, a in enumerate(atoms) if a[0] == predicate]
+        alone = replay.atoms(states=states, atoms=[atoms[j] for j in index])
+        assert np.array_equal(alone.values, table.values[:, index]), predicate
+        assert [replay.holds(*a) for a in atoms] == list(table.values[-1]), predicate
 
 
 def test_a_top_down_grasp_of_the_box_without_libero(tiny: tuple[mujoco.MjModel, Replay]) -> None:

@@ -61,9 +61,6 @@ class _Kind(IntEnum):
     SCALAR = 6
 
 
-_MIN_VECTOR_JOINT_ATOMS = 4
-
-
 @dataclass(frozen=True)
 class _Entity:
     name: str
@@ -455,7 +452,7 @@ class Replay:
                 adrs.append(self.model.jnt_qposadr[joint])
                 ops.append(codes[threshold.op])
                 limits.append(threshold.value)
-        if len(index) < _MIN_VECTOR_JOINT_ATOMS:  # a few scalar tests are cheaper than the array pass
+        if not index:
             return None, np.asarray(candidates, dtype=int)
         plan = (
             np.asarray(index),
@@ -467,44 +464,34 @@ class Replay:
         )
         return plan, np.asarray(rest, dtype=int)
 
-    def _tables(self, kinds: set[_Kind]) -> dict[_Kind, np.ndarray]:
-        """The In, On-region, On-entity, Grasped, Up and HandEmpty values of the current state for
-        every entity at once; only ``kinds``. The batch twin of `_in_margin`, `_on_margin` and
-        `_on_entity` (one formula each, vectorised; the agreement test checks that both paths
-        give the same value on every state)."""
-        out: dict[_Kind, np.ndarray] = {}
-        p = self.data.xpos[self._bodies]
-        if kinds & {_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_REGION, _Kind.ON_ENTITY}:
-            pairs, left, right = self._contact_tables()
-            grasped = left & right
-            out[_Kind.HANDEMPTY] = np.array([not np.any(grasped & self._movable)])
-            out[_Kind.GRASPED] = grasped
-        if _Kind.UP in kinds:
-            out[_Kind.UP] = p[:, 2] >= UP_HEIGHT
-        if kinds & {_Kind.IN, _Kind.ON_REGION}:
-            c = self.data.site_xpos[self._sites]
-            rot = self.data.site_xmat[self._sites].reshape(-1, 3, 3)
-            size = self.model.site_size[self._sites]
-        if _Kind.IN in kinds:
-            extent = np.abs((rot @ size[:, :, None])[:, :, 0])
-            low, high = c - extent, c + extent
-            low[:, 2] -= IN_Z_SLACK
-            out[_Kind.IN] = np.all((low[None] < p[:, None]) & (p[:, None] < high[None]), axis=2)
-        if _Kind.ON_REGION in kinds:
-            d = (rot[None] @ (p[:, None, :] - c[None])[..., None])[..., 0]
-            under = (
-                (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
-                & (d[..., 2] < size[None, :, 2] + ON_Z_ABOVE)
-                & (np.abs(d[..., 0]) < size[None, :, 0])
-                & (np.abs(d[..., 1]) < size[None, :, 1])
-            )
-            has_parent = self._region_parent >= 0
-            touching = np.where(has_parent[None, :], pairs[:, np.maximum(self._region_parent, 0)], True)
-            out[_Kind.ON_REGION] = under & touching
-        if _Kind.ON_ENTITY in kinds:
-            xy = np.hypot(p[:, None, 0] - p[None, :, 0], p[:, None, 1] - p[None, :, 1])
-            out[_Kind.ON_ENTITY] = (p[None, :, 2] <= p[:, None, 2]) & pairs.T & (xy < ON_XY_RADIUS)
-        return out
+    def _needs_contacts(self, kinds: np.ndarray, second: np.ndarray) -> bool:
+        """Whether any of these atoms reads contacts (so each state needs ``mj_collision``)."""
+        if np.any(np.isin(kinds, (_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_ENTITY))):
+            return True
+        on_region = second[kinds == _Kind.ON_REGION]
+        return bool(np.any(self._region_parent[on_region] >= 0))
+
+    def _batch_contacts(
+        self, geoms: list[np.ndarray], states: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`_contact_tables` for many states at once, from each state's contact geom pairs:
+        (S, n, n) entity contacts and (S, n) entities touching the left and the right finger."""
+        n = len(self._ents)
+        counts = np.array([len(g) for g in geoms], dtype=int)
+        pairs_of = np.concatenate(geoms) if geoms else np.zeros((0, 2), dtype=int)
+        s = np.repeat(np.arange(states), counts)
+        o1, o2 = self._geom_owner[pairs_of[:, 0]], self._geom_owner[pairs_of[:, 1]]
+        pairs = np.zeros((states, n + 1, n + 1), dtype=bool)  # n collects "not an entity"
+        pairs[s, o1, o2] = True
+        pairs |= pairs.transpose(0, 2, 1)
+        f1, f2 = self._finger[pairs_of[:, 0]], self._finger[pairs_of[:, 1]]
+        left = np.zeros((states, n + 1), dtype=bool)
+        right = np.zeros((states, n + 1), dtype=bool)
+        left[s[f1 == 1], o2[f1 == 1]] = True
+        left[s[f2 == 1], o1[f2 == 1]] = True
+        right[s[f1 == 2], o2[f1 == 2]] = True
+        right[s[f2 == 2], o1[f2 == 2]] = True
+        return pairs[:, :n, :n], left[:, :n], right[:, :n]
 
     def atoms(
         self,
@@ -514,37 +501,104 @@ class Replay:
         atoms: Sequence[GroundAtom] | None = None,
     ) -> TruthTable:
         """The truth table of ``atoms`` (default: every ground atom) over the demo's ``frames``,
-        or over explicit ``states`` (rows of flattened states). Vectorised: one pass per state."""
+        or over explicit ``states`` (rows of flattened states).
+
+        Only what the atoms read is computed: joint tests straight from the states' qpos (no
+        kinematics), poses by one ``mj_kinematics`` a state, contacts by ``mj_collision`` only
+        where an atom needs them. A state's pass only copies poses and contact pairs out; each
+        kind of atom is then one array expression over all states (the formulas of
+        `_in_margin`, `_on_margin` and `_on_entity`; the agreement test checks both paths give
+        the same value on every state). The replay is left in the last state, as `set_state`
+        leaves it."""
         if states is None:
             if self.demo is None or frames is None:
                 raise SimError("give frames of the demo this replay came from, or explicit states")
             states = self.demo.states_at(frames)
         rows = np.atleast_2d(np.asarray(states, dtype=float))
+        nq, nv = self.model.nq, self.model.nv
+        if rows.shape[1:] != (1 + nq + nv,):
+            size = f"{1 + nq + nv} values (1 + nq {nq} + nv {nv})"
+            raise SimError(f"a state of this model has {size}, got {rows.shape[1:]}")
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
         kinds, first, second = self._plan(chosen)
-        fallback = np.flatnonzero(kinds == _Kind.SCALAR)
-        joint_atoms, fallback = self._joint_plan(chosen, fallback)
-        present = {_Kind(k) for k in kinds.tolist()} - {_Kind.SCALAR}
-        masks = {kind: kinds == kind for kind in present}
-        values = np.zeros((len(rows), len(chosen)), dtype=bool)
+        joint_atoms, fallback = self._joint_plan(chosen, np.flatnonzero(kinds == _Kind.SCALAR))
+        S = len(rows)
+        values = np.zeros((S, len(chosen)), dtype=bool)
+        if joint_atoms is not None:
+            index, adrs, ops, limits, starts, every = joint_atoms
+            q = rows[:, 1 + adrs]
+            passed = np.choose(ops, [q < limits, q <= limits, q > limits, q >= limits])
+            values[:, index] = np.where(
+                every,
+                np.logical_and.reduceat(passed, starts, axis=1),
+                np.logical_or.reduceat(passed, starts, axis=1),
+            )
+        posed = np.isin(kinds, (_Kind.UP, _Kind.IN, _Kind.ON_REGION, _Kind.ON_ENTITY))
+        contacts = self._needs_contacts(kinds, second)
+        sited = bool(np.any(np.isin(kinds, (_Kind.IN, _Kind.ON_REGION))))
+        posed_any = bool(np.any(posed))
+        if not (posed_any or contacts or len(fallback)):
+            if S:
+                self.set_state(rows[-1])
+            return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(S)), values)
+        data, model = self.data, self.model
+        where = np.zeros((S, len(self._ents), 3))
+        centre = np.zeros((S, len(self._sites), 3))
+        turn = np.zeros((S, len(self._sites), 9))
+        geoms: list[np.ndarray] = []
         for row, state in enumerate(rows):
-            self.set_state(state)
-            tables = self._tables(present)
-            for kind, mask in masks.items():
-                table = tables[kind]
-                if kind == _Kind.HANDEMPTY:
-                    values[row, mask] = table[0]
-                elif kind in (_Kind.GRASPED, _Kind.UP):
-                    values[row, mask] = table[first[mask]]
-                else:
-                    values[row, mask] = table[first[mask], second[mask]]
-            if joint_atoms is not None:
-                index, adrs, ops, limits, starts, every = joint_atoms
-                q = self.data.qpos[adrs]
-                passed = np.choose(ops, [q < limits, q <= limits, q > limits, q >= limits])
-                values[row, index] = np.where(
-                    every, np.logical_and.reduceat(passed, starts), np.logical_or.reduceat(passed, starts)
-                )
+            if len(fallback):
+                self.set_state(state)
+            else:
+                data.qpos[:] = state[1 : 1 + nq]
+                mujoco.mj_kinematics(model, data)
+                if contacts:
+                    mujoco.mj_collision(model, data)
+            if posed_any:
+                where[row] = data.xpos[self._bodies]
+            if sited:
+                centre[row] = data.site_xpos[self._sites]
+                turn[row] = data.site_xmat[self._sites]
+            if contacts:
+                geoms.append(data.contact.geom[: data.ncon].copy())
             for j in fallback:
                 values[row, j] = self.holds(*chosen[j])
-        return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)
+        if contacts:
+            pairs, left, right = self._batch_contacts(geoms, S)
+        for kind in {_Kind(k) for k in kinds.tolist()} - {_Kind.SCALAR}:
+            mask = kinds == kind
+            x, y = first[mask], second[mask]
+            if kind == _Kind.HANDEMPTY:
+                values[:, mask] = ~np.any(left & right & self._movable, axis=1)[:, None]
+            elif kind == _Kind.GRASPED:
+                values[:, mask] = left[:, x] & right[:, x]
+            elif kind == _Kind.UP:
+                values[:, mask] = where[:, x, 2] >= UP_HEIGHT
+            elif kind == _Kind.ON_ENTITY:
+                px, py = where[:, x], where[:, y]
+                xy = np.hypot(px[..., 0] - py[..., 0], px[..., 1] - py[..., 1])
+                values[:, mask] = (py[..., 2] <= px[..., 2]) & pairs[:, y, x] & (xy < ON_XY_RADIUS)
+            else:
+                p, c = where[:, x], centre[:, y]
+                rot = turn[:, y].reshape(S, len(y), 3, 3)
+                size = model.site_size[self._sites[y]]
+                if kind == _Kind.IN:
+                    extent = np.abs((rot @ size[None, :, :, None])[..., 0])
+                    low, high = c - extent, c + extent
+                    low[..., 2] -= IN_Z_SLACK
+                    values[:, mask] = np.all((low < p) & (p < high), axis=-1)
+                else:
+                    d = (rot @ (p - c)[..., None])[..., 0]
+                    under = (
+                        (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
+                        & (d[..., 2] < size[None, :, 2] + ON_Z_ABOVE)
+                        & (np.abs(d[..., 0]) < size[None, :, 0])
+                        & (np.abs(d[..., 1]) < size[None, :, 1])
+                    )
+                    if contacts:  # a fixture's region: the object must touch the fixture too
+                        parent = self._region_parent[y]
+                        under &= np.where(parent[None] >= 0, pairs[:, np.maximum(parent, 0), x], True)
+                    values[:, mask] = under
+        if S and not len(fallback):
+            self.set_state(rows[-1])  # leave the replay in the last state, contacts and all
+        return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(S)), values)
