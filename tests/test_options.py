@@ -237,6 +237,30 @@ def test_grasp_refuses_what_no_pinch_fits() -> None:
 
 @pytest.mark.libero
 @pytest.mark.slow
+def test_cues_read_once_per_change_equal_cues_read_on_every_state(generated: Generated) -> None:
+    """`step_cues` reads the facts again only where a test they read changes (`Frames`); the
+    state-by-state path (kept for custom predicates) reads them on every state: the same cues."""
+    from aas_plan.sim import Replay
+    from aas_plan.sim.state_segmenter import step_cues
+
+    compared = 0
+    for bddl, report in generated.values():
+        scene, found = _scene_plan(bddl)
+        assert report.path is not None
+        with DemoFile(report.path) as demos:
+            for demo in demos:
+                replay = Replay.from_demo(demo, scene)
+                quick = step_cues(demo, scene, found, None, replay)
+                every = step_cues(demo, scene, found, None, replay, batched=False)
+                assert np.array_equal(quick.beta, every.beta) and np.array_equal(quick.pre, every.pre)
+                assert np.array_equal(quick.where, every.where) and np.array_equal(quick.focus, every.focus)
+                compared += demo.T
+                assert quick.beta.any(axis=1).all() and not quick.beta.all(), "cues that never change"
+    assert compared > 200
+
+
+@pytest.mark.libero
+@pytest.mark.slow
 def test_state_segmenter_rejects_the_wrong_plan_naming_the_literal(generated: Generated) -> None:
     """The drawer demo segmented as "open the top drawer" (the wrong drawer): β never holds, so
     the segmentation is rejected, saying which step's which effect does not hold."""

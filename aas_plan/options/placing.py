@@ -31,7 +31,7 @@ from aas_plan.options.geometry import (
     rect_max,
 )
 from aas_plan.options.world import World
-from aas_plan.sim.replay import ON_Z_ABOVE
+from aas_plan.sim.frames import ON_Z_ABOVE
 
 DROP = 0.012  # release a carried object this far above its support
 TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vertical)

@@ -23,7 +23,8 @@ def jittered(frames: Sequence[int], j: int, T: int, seed: int = 0) -> list[int]:
         raise ValueError(f"jitter must be >= 0, got {j}")
     rng = np.random.default_rng(seed)
     offsets = rng.integers(-j, j + 1, size=len(frames)) if j else np.zeros(len(frames), dtype=int)
-    return sorted({int(np.clip(f + o, 0, T - 1)) for f, o in zip(frames, offsets, strict=True)})
+    moved = np.clip(np.asarray(frames, dtype=int) + offsets, 0, T - 1)
+    return sorted(set(moved.tolist()))
 
 
 def change_points(signal: Sequence[float] | np.ndarray, threshold: float, min_gap: int = 1) -> list[int]:

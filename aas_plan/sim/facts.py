@@ -38,6 +38,7 @@ from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.schema.model import Predicate, Reading
 from aas_plan.sim.demos import Demo
+from aas_plan.sim.frames import Frames
 from aas_plan.sim.replay import Replay
 
 #: How far (m) beyond a table zone's box an object may rest and, as a precondition, still be
@@ -48,7 +49,9 @@ ZONE_SETTLE_SLACK = 0.02
 class SchemaFacts:
     """Schema facts (the planner's vocabulary) evaluated on the replay's current state."""
 
-    def __init__(self, replay: Replay, problem: Problem, domain: Domain = LIBERO_DOMAIN) -> None:
+    def __init__(self, replay: Replay | Frames, problem: Problem, domain: Domain = LIBERO_DOMAIN) -> None:
+        #: What the facts are read from: a `Replay` on its current state, or `Frames` at its
+        #: ``row`` (what a custom predicate's evaluator gets is always a `Replay`).
         self.replay = replay
         self.problem = problem
         self.schema = schema = domain.schema

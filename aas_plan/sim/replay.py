@@ -22,6 +22,7 @@ from aas_plan.bddl.model import Scene
 from aas_plan.bddl.nodes import PREDICATE_ARITY
 from aas_plan.schema.catalog import Catalog, Threshold, load_catalog
 from aas_plan.sim.assets import SimError, compile_model
+from aas_plan.sim.frames import IN_Z_SLACK, ON_XY_RADIUS, ON_Z_ABOVE, ON_Z_BELOW, UP_HEIGHT, Frames
 from aas_plan.sim.mj import (
     COLLIDING,
     ROBOT_PREFIXES,
@@ -39,12 +40,6 @@ GroundAtom = tuple[str, ...]
 #: Gripper geoms that make up each finger (robosuite's Panda gripper).
 LEFT_FINGER = ("gripper0_finger1_collision", "gripper0_finger1_pad_collision")
 RIGHT_FINGER = ("gripper0_finger2_collision", "gripper0_finger2_pad_collision")
-#: LIBERO's constants (LIBERO_SEMANTICS §2.3–2.5).
-IN_Z_SLACK = 0.01
-ON_XY_RADIUS = 0.03
-ON_Z_BELOW = 0.005
-ON_Z_ABOVE = 0.10
-UP_HEIGHT = 1.0
 #: The tests a replay evaluates, with their arity: LIBERO's predicates and the hand's two.
 TESTS: Mapping[str, int] = {**PREDICATE_ARITY, "grasped": 1, "handempty": 0}
 
@@ -464,34 +459,54 @@ class Replay:
         )
         return plan, np.asarray(rest, dtype=int)
 
-    def _needs_contacts(self, kinds: np.ndarray, second: np.ndarray) -> bool:
-        """Whether any of these atoms reads contacts (so each state needs ``mj_collision``)."""
-        if np.any(np.isin(kinds, (_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_ENTITY))):
-            return True
-        on_region = second[kinds == _Kind.ON_REGION]
-        return bool(np.any(self._region_parent[on_region] >= 0))
+    def _needs(self, atoms: Sequence[GroundAtom]) -> tuple[bool, bool]:
+        """Whether these atoms read poses, and whether they read contacts too."""
+        kinds, _, second = self._plan(atoms)
+        _, fallback = self._joint_plan(atoms, np.flatnonzero(kinds == _Kind.SCALAR))
+        contacts = bool(len(fallback)) or bool(
+            np.any(np.isin(kinds, (_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_ENTITY)))
+        )
+        contacts = contacts or bool(np.any(self._region_parent[second[kinds == _Kind.ON_REGION]] >= 0))
+        poses = contacts or bool(np.any(np.isin(kinds, (_Kind.UP, _Kind.IN, _Kind.ON_REGION))))
+        return poses, contacts
 
-    def _batch_contacts(
-        self, geoms: list[np.ndarray], states: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`_contact_tables` for many states at once, from each state's contact geom pairs:
-        (S, n, n) entity contacts and (S, n) entities touching the left and the right finger."""
-        n = len(self._ents)
-        counts = np.array([len(g) for g in geoms], dtype=int)
-        pairs_of = np.concatenate(geoms) if geoms else np.zeros((0, 2), dtype=int)
-        s = np.repeat(np.arange(states), counts)
-        o1, o2 = self._geom_owner[pairs_of[:, 0]], self._geom_owner[pairs_of[:, 1]]
-        pairs = np.zeros((states, n + 1, n + 1), dtype=bool)  # n collects "not an entity"
-        pairs[s, o1, o2] = True
-        pairs |= pairs.transpose(0, 2, 1)
-        f1, f2 = self._finger[pairs_of[:, 0]], self._finger[pairs_of[:, 1]]
-        left = np.zeros((states, n + 1), dtype=bool)
-        right = np.zeros((states, n + 1), dtype=bool)
-        left[s[f1 == 1], o2[f1 == 1]] = True
-        left[s[f2 == 1], o1[f2 == 1]] = True
-        right[s[f1 == 2], o2[f1 == 2]] = True
-        right[s[f2 == 2], o1[f2 == 2]] = True
-        return pairs[:, :n, :n], left[:, :n], right[:, :n]
+    def _evaluate(self, frames: Frames, atoms: Sequence[GroundAtom]) -> np.ndarray:
+        """(S, len(atoms)) the atoms' values on the states ``frames`` recorded: joint tests
+        from the states' qpos, each other kind one array expression over all states."""
+        kinds, first, second = self._plan(atoms)
+        joint_atoms, fallback = self._joint_plan(atoms, np.flatnonzero(kinds == _Kind.SCALAR))
+        rows = frames.states
+        values = np.zeros((len(rows), len(atoms)), dtype=bool)
+        if joint_atoms is not None:
+            index, adrs, ops, limits, starts, every = joint_atoms
+            q = rows[:, 1 + adrs]
+            passed = np.choose(ops, [q < limits, q <= limits, q > limits, q >= limits])
+            values[:, index] = np.where(
+                every,
+                np.logical_and.reduceat(passed, starts, axis=1),
+                np.logical_or.reduceat(passed, starts, axis=1),
+            )
+        for kind in {_Kind(k) for k in kinds.tolist()} - {_Kind.SCALAR}:
+            mask = kinds == kind
+            x, y = first[mask], second[mask]
+            if kind == _Kind.HANDEMPTY:
+                values[:, mask] = ~np.any(frames.left & frames.right & self._movable, axis=1)[:, None]
+            elif kind == _Kind.GRASPED:
+                values[:, mask] = frames.left[:, x] & frames.right[:, x]
+            elif kind == _Kind.UP:
+                values[:, mask] = frames.xpos[:, self._bodies[x], 2] >= UP_HEIGHT
+            elif kind == _Kind.IN:
+                values[:, mask] = frames.in_region(x, y)
+            elif kind == _Kind.ON_REGION:
+                values[:, mask] = frames.on_region(x, y)
+            else:
+                values[:, mask] = frames.on_entity(x, y)
+        if len(fallback):  # atoms only `holds` decides (it raises on a bad one): state by state
+            for row, state in enumerate(rows):
+                self.set_state(state)
+                for j in fallback:
+                    values[row, j] = self.holds(*atoms[j])
+        return values
 
     def atoms(
         self,
@@ -503,13 +518,11 @@ class Replay:
         """The truth table of ``atoms`` (default: every ground atom) over the demo's ``frames``,
         or over explicit ``states`` (rows of flattened states).
 
-        Only what the atoms read is computed: joint tests straight from the states' qpos (no
-        kinematics), poses by one ``mj_kinematics`` a state, contacts by ``mj_collision`` only
-        where an atom needs them. A state's pass only copies poses and contact pairs out; each
-        kind of atom is then one array expression over all states (the formulas of
-        `_in_margin`, `_on_margin` and `_on_entity`; the agreement test checks both paths give
-        the same value on every state). The replay is left in the last state, as `set_state`
-        leaves it."""
+        Only what the atoms read is computed (`Frames`): joint tests straight from the states'
+        qpos, poses by one ``mj_kinematics`` a state, contacts by ``mj_collision`` only where
+        an atom needs them; each kind of atom is then one array expression over all states (the
+        formulas of `_in_margin`, `_on_margin` and `_on_entity`; the agreement test checks both
+        paths give the same value on every state). The replay is left in the last state."""
         if states is None:
             if self.demo is None or frames is None:
                 raise SimError("give frames of the demo this replay came from, or explicit states")
@@ -520,85 +533,6 @@ class Replay:
             size = f"{1 + nq + nv} values (1 + nq {nq} + nv {nv})"
             raise SimError(f"a state of this model has {size}, got {rows.shape[1:]}")
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
-        kinds, first, second = self._plan(chosen)
-        joint_atoms, fallback = self._joint_plan(chosen, np.flatnonzero(kinds == _Kind.SCALAR))
-        S = len(rows)
-        values = np.zeros((S, len(chosen)), dtype=bool)
-        if joint_atoms is not None:
-            index, adrs, ops, limits, starts, every = joint_atoms
-            q = rows[:, 1 + adrs]
-            passed = np.choose(ops, [q < limits, q <= limits, q > limits, q >= limits])
-            values[:, index] = np.where(
-                every,
-                np.logical_and.reduceat(passed, starts, axis=1),
-                np.logical_or.reduceat(passed, starts, axis=1),
-            )
-        posed = np.isin(kinds, (_Kind.UP, _Kind.IN, _Kind.ON_REGION, _Kind.ON_ENTITY))
-        contacts = self._needs_contacts(kinds, second)
-        sited = bool(np.any(np.isin(kinds, (_Kind.IN, _Kind.ON_REGION))))
-        posed_any = bool(np.any(posed))
-        if not (posed_any or contacts or len(fallback)):
-            if S:
-                self.set_state(rows[-1])
-            return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(S)), values)
-        data, model = self.data, self.model
-        where = np.zeros((S, len(self._ents), 3))
-        centre = np.zeros((S, len(self._sites), 3))
-        turn = np.zeros((S, len(self._sites), 9))
-        geoms: list[np.ndarray] = []
-        for row, state in enumerate(rows):
-            if len(fallback):
-                self.set_state(state)
-            else:
-                data.qpos[:] = state[1 : 1 + nq]
-                mujoco.mj_kinematics(model, data)
-                if contacts:
-                    mujoco.mj_collision(model, data)
-            if posed_any:
-                where[row] = data.xpos[self._bodies]
-            if sited:
-                centre[row] = data.site_xpos[self._sites]
-                turn[row] = data.site_xmat[self._sites]
-            if contacts:
-                geoms.append(data.contact.geom[: data.ncon].copy())
-            for j in fallback:
-                values[row, j] = self.holds(*chosen[j])
-        if contacts:
-            pairs, left, right = self._batch_contacts(geoms, S)
-        for kind in {_Kind(k) for k in kinds.tolist()} - {_Kind.SCALAR}:
-            mask = kinds == kind
-            x, y = first[mask], second[mask]
-            if kind == _Kind.HANDEMPTY:
-                values[:, mask] = ~np.any(left & right & self._movable, axis=1)[:, None]
-            elif kind == _Kind.GRASPED:
-                values[:, mask] = left[:, x] & right[:, x]
-            elif kind == _Kind.UP:
-                values[:, mask] = where[:, x, 2] >= UP_HEIGHT
-            elif kind == _Kind.ON_ENTITY:
-                px, py = where[:, x], where[:, y]
-                xy = np.hypot(px[..., 0] - py[..., 0], px[..., 1] - py[..., 1])
-                values[:, mask] = (py[..., 2] <= px[..., 2]) & pairs[:, y, x] & (xy < ON_XY_RADIUS)
-            else:
-                p, c = where[:, x], centre[:, y]
-                rot = turn[:, y].reshape(S, len(y), 3, 3)
-                size = model.site_size[self._sites[y]]
-                if kind == _Kind.IN:
-                    extent = np.abs((rot @ size[None, :, :, None])[..., 0])
-                    low, high = c - extent, c + extent
-                    low[..., 2] -= IN_Z_SLACK
-                    values[:, mask] = np.all((low < p) & (p < high), axis=-1)
-                else:
-                    d = (rot @ (p - c)[..., None])[..., 0]
-                    under = (
-                        (size[None, :, 2] - ON_Z_BELOW < d[..., 2])
-                        & (d[..., 2] < size[None, :, 2] + ON_Z_ABOVE)
-                        & (np.abs(d[..., 0]) < size[None, :, 0])
-                        & (np.abs(d[..., 1]) < size[None, :, 1])
-                    )
-                    if contacts:  # a fixture's region: the object must touch the fixture too
-                        parent = self._region_parent[y]
-                        under &= np.where(parent[None] >= 0, pairs[:, np.maximum(parent, 0), x], True)
-                    values[:, mask] = under
-        if S and not len(fallback):
-            self.set_state(rows[-1])  # leave the replay in the last state, contacts and all
-        return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(S)), values)
+        poses, contacts = self._needs(chosen)
+        values = self._evaluate(Frames(self, rows, poses=poses, contacts=contacts), chosen)
+        return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)

@@ -30,11 +30,12 @@ import mujoco
 import numpy as np
 
 from aas_plan.bddl.model import Scene
-from aas_plan.domain.facts import scene_problem
+from aas_plan.domain.facts import Problem, scene_problem
 from aas_plan.domain.literals import Fact, bind, fact_text, literal_checks
 from aas_plan.planning.result import Plan
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
+from aas_plan.schema.model import Reading
 from aas_plan.segments.confidence import with_confidence
 from aas_plan.segments.contract import Rejection
 from aas_plan.segments.durations import DurationModel
@@ -43,11 +44,13 @@ from aas_plan.segments.model import Segment, Segmentation
 from aas_plan.segments.validate import validate
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.facts import SchemaFacts
+from aas_plan.sim.frames import Frames
 from aas_plan.sim.mj import hand_geoms
 from aas_plan.sim.replay import Replay, hand_clear
 
 GRIP_SITE = "gripper0_grip_site"
 MOVING = 1e-3  # m per frame at pace 1: the grip site moves faster than this
+_BLOCK = 256  # segment ends costed at once by `cut` (its memory: _BLOCK × frames floats)
 
 
 @dataclass(frozen=True)
@@ -118,40 +121,104 @@ def step_cues(
     frames: Sequence[int] | None = None,
     replay: Replay | None = None,
     domain: Domain = LIBERO_DOMAIN,
+    batched: bool = True,
 ) -> StepCues:
     """Evaluate every step's termination (with, for a step that lets go, the hand clear of
-    everything, as the options end), its preconditions, and where the grip site is, on ``frames``."""
+    everything, as the options end), its preconditions, and where the grip site is, on ``frames``.
+
+    One pass over the states records poses and contacts (`Frames`); each sim test a fact reads
+    is then one array over all frames. The facts are read again only on a frame where one of
+    the tests they read changes value, so the result is that of reading every frame (a contact
+    that flickers for one frame counts: a coarse grid refined where values change missed such
+    flickers and segmented 3 of 39 generated demos differently). ``batched=False``, and a plan
+    with a custom predicate (whose evaluator reads the live replay), read the facts on each
+    state in turn, on the replay itself: the same cues, several times slower."""
     replay = replay or Replay.from_demo(demo, scene)
     schema = domain.schema
     problem = scene_problem(scene, domain=domain)
-    facts = SchemaFacts(replay, problem, domain)
     static = schema.static
     chosen = np.array(sorted(set(frames)) if frames is not None else range(demo.T), dtype=int)
     checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]] = []
     lets_go = [schema.lets_go(schema.operator(step.op)) for step in plan.steps]
-    hand = hand_geoms(replay.model)
     for step in plan.steps:
         op = schema.operator(step.op)
         binding = bind(op, step.args, problem.init, static)
         changing = [x for x in op.pre if x.predicate not in static]
         checks.append((literal_checks(op.termination, binding), literal_checks(changing, binding)))
+    custom = any(
+        schema.predicate(f[0]).reading is Reading.CUSTOM for term, pre in checks for f, _ in (*term, *pre)
+    )
     site = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_SITE, GRIP_SITE)
+    beta = np.zeros((len(checks), len(chosen)), dtype=bool)
+    pre_ok = np.zeros_like(beta)
+    spots = [_focus(replay, step.op, step.args) for step in plan.steps]
+    states = demo.states_at(chosen.tolist())
+    if custom or not batched:
+        return _live_cues(replay, states, chosen, checks, lets_go, problem, domain, site, spots)
+    view = Frames(replay, states)
+    facts = SchemaFacts(view, problem, domain)
+    where = view.site_xpos[:, site] if site >= 0 else np.zeros((len(chosen), 3))
+    focus = (
+        np.stack(
+            [view.site_xpos[:, index] if kind == "site" else view.xpos[:, index] for kind, index in spots]
+        )
+        if spots
+        else np.zeros((0, len(chosen), 3))
+    )
+    i = 0
+    while i < len(chosen):
+        view.row, view.read = i, set()
+        clear = view.clear()
+        seen: dict[tuple[Fact, bool], bool] = {}  # a fact two steps share is read once a frame
+        for k, (term, pre) in enumerate(checks):
+            beta[k, i] = (clear or not lets_go[k]) and all(_once(seen, facts, f, False) == v for f, v in term)
+            pre_ok[k, i] = all(_once(seen, facts, f, True) == v for f, v in pre)
+        # the facts are a function of what they read: until one of those reads changes, they hold
+        end = view.next_change(view.read, i)
+        beta[:, i + 1 : end] = beta[:, i : i + 1]
+        pre_ok[:, i + 1 : end] = pre_ok[:, i : i + 1]
+        i = end
+    return StepCues(chosen, beta, pre_ok, where.copy(), focus.copy())
+
+
+def _live_cues(
+    replay: Replay,
+    states: np.ndarray,
+    chosen: np.ndarray,
+    checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]],
+    lets_go: list[bool],
+    problem: Problem,
+    domain: Domain,
+    site: int,
+    spots: list[tuple[str, int]],
+) -> StepCues:
+    """`step_cues` state by state on the replay itself (for evaluators that read it)."""
+    facts = SchemaFacts(replay, problem, domain)
+    hand = hand_geoms(replay.model)
     beta = np.zeros((len(checks), len(chosen)), dtype=bool)
     pre_ok = np.zeros_like(beta)
     where = np.zeros((len(chosen), 3))
     focus = np.zeros((len(checks), len(chosen), 3))
-    spots = [_focus(replay, step.op, step.args) for step in plan.steps]
-    for i, state in enumerate(demo.states_at(chosen.tolist())):
+    for i, state in enumerate(states):
         replay.set_state(state)
         if site >= 0:
             where[i] = replay.data.site_xpos[site]
         for k, (kind, index) in enumerate(spots):
             focus[k, i] = replay.data.site_xpos[index] if kind == "site" else replay.data.xpos[index]
         clear = hand_clear(replay.data, hand)
+        seen: dict[tuple[Fact, bool], bool] = {}
         for k, (term, pre) in enumerate(checks):
-            beta[k, i] = (clear or not lets_go[k]) and all(facts.holds(f) == v for f, v in term)
-            pre_ok[k, i] = all(facts.holds(f, precondition=True) == v for f, v in pre)
+            beta[k, i] = (clear or not lets_go[k]) and all(_once(seen, facts, f, False) == v for f, v in term)
+            pre_ok[k, i] = all(_once(seen, facts, f, True) == v for f, v in pre)
     return StepCues(chosen, beta, pre_ok, where, focus)
+
+
+def _once(seen: dict[tuple[Fact, bool], bool], facts: SchemaFacts, fact: Fact, precondition: bool) -> bool:
+    key = (fact, precondition)
+    value = seen.get(key)
+    if value is None:
+        value = seen[key] = facts.holds(fact, precondition)
+    return value
 
 
 def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
@@ -231,29 +298,35 @@ class StateSegmenter:
         for k in range(K):
             bounds = prior.bounds(plan.steps[k].op, task)
             last = k == K - 1
-            js = [n - 1] if last else range(k, n - 1)
-            for j in js:
-                # β is judged on the frame after the step, where the next one takes over
-                end_cost = self.miss_beta * (not cues.beta[k, j if last else j + 1])
-                if not last:
-                    end_cost += self.pause * calm[j] + self.late * held[k, j + 1] / 20.0
-                    end_cost += self.miss_pre * (not cues.pre[k + 1, j + 1])
-                    end_cost += self.approach * (1.0 - max(0.0, float(heading[k + 1, j + 1])))
-                # step k starts at evaluated frame i (the first step at frame 0)
-                first = np.array([0]) if k == 0 else np.arange(1, j + 1)
+            js = np.array([n - 1]) if last else np.arange(k, n - 1)
+            # β is judged on the frame after the step, where the next one takes over
+            end_cost = self.miss_beta * ~cues.beta[k, js if last else js + 1]
+            if not last:
+                end_cost = end_cost + (self.pause * calm[js] + self.late * held[k, js + 1] / 20.0)
+                end_cost = end_cost + self.miss_pre * ~cues.pre[k + 1, js + 1]
+                end_cost = end_cost + self.approach * (1.0 - np.maximum(0.0, heading[k + 1, js + 1]))
+            for block in range(0, len(js), _BLOCK):  # (ends × starts) costs, a block of ends at a time
+                j = js[block : block + _BLOCK]
+                # step k starts at evaluated frame i (the first step at frame 0), i ≤ j
+                first = np.array([0]) if k == 0 else np.arange(1, int(j[-1]) + 1)
                 prev = np.zeros(1) if k == 0 else best[k - 1, first - 1]
-                length = active[j + 1] - active[first]
+                length = active[j + 1][:, None] - active[first][None, :]
                 over = np.maximum(bounds.min_frames - length, 0) + np.maximum(length - bounds.max_frames, 0)
-                cost = prev + end_cost + np.where(over > 0, 5.0 + over / 10.0, 0.0)
-                m = int(np.argmin(cost))
-                if cost[m] < best[k, j]:
-                    best[k, j], back[k, j] = cost[m], int(first[m])
+                cost = prev[None, :] + end_cost[block : block + _BLOCK, None]
+                cost = cost + np.where(over > 0, 5.0 + over / 10.0, 0.0)
+                if k > 0:
+                    cost[first[None, :] > j[:, None]] = np.inf
+                m = np.argmin(cost, axis=1)
+                low = cost[np.arange(len(j)), m]
+                reached = low < np.inf
+                best[k, j[reached]] = low[reached]
+                back[k, j[reached]] = first[m[reached]]
         out = [0] * K
-        j = n - 1
+        end = n - 1
         for k in range(K - 1, -1, -1):
-            i = int(back[k, j])
+            i = int(back[k, end])
             out[k] = 0 if k == 0 else int(f[i])
-            j = i - 1
+            end = i - 1
         return out
 
     def _run(
