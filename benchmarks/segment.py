@@ -7,8 +7,10 @@ DIR holds HDF5 files written by ``aas-plan generate`` (or benchmarks/generate.py
 their human-timed variants from benchmarks/retime.py). Prints JSON: demos, segmentation success
 (accepted and SeqAcc 1; also among demos whose own ground truth verifies — a rejection whose
 truth fails `verify` too is right), mean SeqAcc / EditSim / Cnt/Ord / IoU_idx / MAE, Stability@Jitter
-(keyframes moved by up to ±jitter frames), and frames segmented per second (replay and predicate
-evaluation included). Stage III checks lengths against the schema's bounds, those in FILE, or
+(keyframes moved by up to ±jitter frames), and frames segmented per second: the cues (predicate
+evaluation on every frame) and the segmenting, on a replay already built; compiling each demo's
+model is timed apart, and so is the floor, one pass of ``mj_kinematics + mj_collision`` over
+the same states. Stage III checks lengths against the schema's bounds, those in FILE, or
 with ``--fit`` bounds fitted to the demos themselves (a first pass with no bounds, then
 `DurationModel.fit`), as ``aas-plan batch`` does; the bounds used are in the output.
 """
@@ -23,6 +25,20 @@ import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+
+def _floor(replay: Any, demo: Any) -> float:
+    """Seconds of ``mj_kinematics + mj_collision`` over every state of the demo (one pass)."""
+    import mujoco
+
+    model, data = replay.model, replay.data
+    states = demo.states_at(list(range(demo.T)))
+    start = time.perf_counter()
+    for state in states:
+        data.qpos[:] = state[1 : 1 + model.nq]
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_collision(model, data)
+    return time.perf_counter() - start
 
 
 def main() -> None:
@@ -64,6 +80,8 @@ def main() -> None:
 
     cached: dict[tuple[str, str], Any] = {}
     seconds = 0.0  # the cues' evaluation (in the first pass, where there is one) and the segmenting
+    build_seconds = 0.0  # compiling each demo's model (Replay.from_demo), apart
+    floor_seconds = 0.0  # mj_kinematics + mj_collision on each demo's states, once: the floor
     durations = DurationModel.load(args.durations) if args.durations else None
     if args.fit:  # a first pass with no bounds; the fit learns from what it cuts
         first = StateSegmenter(jitter=0, durations=DurationModel.unbounded())
@@ -71,8 +89,12 @@ def main() -> None:
         for path, demos, scene, found in tasks():
             for demo in demos:
                 start = time.perf_counter()
-                cues = step_cues(demo, scene, found)
-                seconds += time.perf_counter() - start
+                replay = Replay.from_demo(demo, scene)
+                built = time.perf_counter()
+                cues = step_cues(demo, scene, found, None, replay)
+                seconds += time.perf_counter() - built
+                build_seconds += built - start
+                floor_seconds += _floor(replay, demo)
                 cached[(str(path), demo.demo_id)] = cues
                 result = first.segment(demo, scene, found, cues=cues)
                 if isinstance(result, Segmentation):
@@ -86,10 +108,16 @@ def main() -> None:
         ok = 0
         for demo in demos:
             gold = Segmentation.from_data(demo.attrs["segmentation"], f"{path}:{demo.demo_id}")
-            start = time.perf_counter()
             cues = cached.get((str(path), demo.demo_id))
             if cues is None:
-                cues = step_cues(demo, scene, found, None, Replay.from_demo(demo, scene))
+                start = time.perf_counter()
+                replay = Replay.from_demo(demo, scene)
+                build_seconds += time.perf_counter() - start
+                floor_seconds += _floor(replay, demo)
+                start = time.perf_counter()
+                cues = step_cues(demo, scene, found, None, replay)
+                seconds += time.perf_counter() - start
+            start = time.perf_counter()
             result = segmenter.segment(demo, scene, found, cues=cues)
             seconds += time.perf_counter() - start
             frames += demo.T
@@ -129,6 +157,13 @@ def main() -> None:
         "metrics": {k: round(v, 4) for k, v in mean_metrics(pairs).items()} if pairs else {},
         "stability_at_jitter": round(sum(stabilities) / len(stabilities), 4) if stabilities else None,
         "frames_per_second": round(frames / seconds, 1) if seconds else 0.0,
+        "replay_build_seconds": round(build_seconds, 2),
+        "frames_per_second_with_replay_build": (
+            round(frames / (seconds + build_seconds), 1) if seconds + build_seconds else 0.0
+        ),
+        "floor_states_per_second": round(frames / floor_seconds, 1) if floor_seconds else 0.0,
+        "seconds_over_floor": round(seconds / floor_seconds, 2) if floor_seconds else None,
+        "target_frames_per_second": 10000,
         "durations": (durations or DurationModel.from_schema()).to_data()["classes"],
         "rejected": rejected[:20],
         "per_task": per_task,
