@@ -3,7 +3,16 @@ one-demo-per-segment HDF5, a JSONL manifest and per-segment frame folders; re-ru
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -202,6 +211,78 @@ def test_ray_backend_gives_the_process_backends_dataset(
     rows = read_manifest(tmp_path / "ray" / "manifest.jsonl")
     assert rows == read_manifest(tmp_path / "local" / "manifest.jsonl")
     assert len(rows) == on_ray.segments > 0
+
+
+@contextmanager
+def _two_node_cluster(logs: Path) -> Iterator[str]:
+    """A Ray cluster of two nodes on this machine, each started by Ray's own CLI as its own
+    process group (as on two machines): a head with no CPUs, and a node with two. Yields the
+    head's address; at the end it stops the two process groups it started, by their ids."""
+    cli = str(Path(sys.executable).with_name("ray"))
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"127.0.0.1:{port}"
+    started: list[subprocess.Popen[bytes]] = []
+    opened: list[Any] = []
+
+    def start(name: str, *args: str) -> None:
+        log = (logs / f"{name}.log").open("wb")
+        opened.append(log)
+        command = [cli, "start", "--node-ip-address=127.0.0.1", "--disable-usage-stats", "--block", *args]
+        started.append(
+            subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        )
+        deadline = time.monotonic() + 120
+        while b"Ray runtime started" not in (logs / f"{name}.log").read_bytes():
+            assert started[-1].poll() is None, (logs / f"{name}.log").read_text(errors="replace")
+            assert time.monotonic() < deadline, f"the {name} did not start"
+            time.sleep(0.2)
+
+    try:
+        start("head", "--head", f"--port={port}", "--num-cpus=0", "--include-dashboard=false")
+        start("node", f"--address={address}", "--num-cpus=2")
+        yield address
+    finally:
+        for process in started:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.pid, signal.SIGKILL)
+            process.wait(timeout=60)
+        for log in opened:
+            log.close()
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_ray_batch_runs_on_a_cluster_of_two_nodes(
+    generated: dict[str, Any], ray: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`aas-plan batch --backend ray` on a node of a running cluster (``RAY_ADDRESS`` set, as on
+    a KubeRay pod): it joins the cluster, its tasks run on the other node (the head has no
+    CPUs), it leaves the cluster running, and the dataset is the worker processes' one."""
+    import shutil
+
+    from aas_plan.cli import main
+    from aas_plan.datasets.batch import run_batch
+
+    folder = tmp_path / "demos"
+    folder.mkdir()
+    for name in ("bowl", "drawer"):
+        shutil.copy(generated[name][1].path, folder / f"{name}.hdf5")
+    with _two_node_cluster(tmp_path) as address:
+        monkeypatch.setenv("RAY_ADDRESS", address)
+        assert main(["batch", str(folder), "-o", str(tmp_path / "cluster"), "--backend", "ray", "-q"]) == 0
+        assert not ray.is_initialized()  # it left the cluster, and the cluster stays up:
+        ray.init(log_to_driver=False)
+        try:
+            nodes = [n for n in ray.nodes() if n["Alive"]]
+            assert sorted(n["Resources"].get("CPU", 0.0) for n in nodes) == [0.0, 2.0]
+        finally:
+            ray.shutdown()
+    monkeypatch.delenv("RAY_ADDRESS")
+    run_batch(folder, tmp_path / "local", workers=1)
+    rows = read_manifest(tmp_path / "cluster" / "manifest.jsonl")
+    assert rows == read_manifest(tmp_path / "local" / "manifest.jsonl") and len(rows) > 0
 
 
 def test_an_unknown_backend_is_a_clear_error(tmp_path: Path) -> None:

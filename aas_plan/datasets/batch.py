@@ -192,14 +192,17 @@ def _in_processes(workers: int) -> Iterator[Run]:
 
 @contextmanager
 def _on_ray(workers: int) -> Iterator[Run]:
-    """Jobs as Ray tasks: on the cluster already joined, else on a local one of ``workers`` CPUs
-    started here once for the whole batch (both passes) and shut down at the end."""
+    """Jobs as Ray tasks: on the cluster already joined, or the one ``RAY_ADDRESS`` names (as on
+    a cluster's own nodes), else on a local one of ``workers`` CPUs started here once for the
+    whole batch (both passes); what this opened is closed at the end (a joined cluster stays)."""
     try:
         import ray
     except ImportError as err:
         raise BackendError("the ray backend needs Ray: pip install 'aas_plan[ray]'") from err
     started = not ray.is_initialized()
-    if started:
+    if started and os.environ.get("RAY_ADDRESS"):
+        ray.init(log_to_driver=False)  # join that cluster: its nodes bring their own CPUs
+    elif started:
         ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
 
     def tasks(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
