@@ -10,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -250,6 +251,10 @@ def _two_node_cluster(logs: Path) -> Iterator[str]:
             process.wait(timeout=60)
         for log in opened:
             log.close()
+        # `ray start --head` noted its cluster for later `ray.init()` calls: forget it again
+        current = Path(tempfile.gettempdir(), "ray", "ray_current_cluster")
+        if current.exists() and current.read_text().strip().endswith(f":{port}"):
+            current.unlink()
 
 
 @pytest.mark.libero

@@ -202,8 +202,8 @@ def _on_ray(workers: int) -> Iterator[Run]:
     started = not ray.is_initialized()
     if started and os.environ.get("RAY_ADDRESS"):
         ray.init(log_to_driver=False)  # join that cluster: its nodes bring their own CPUs
-    elif started:
-        ray.init(num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
+    elif started:  # a new local cluster, even where `ray start` ran on this machine before
+        ray.init(address="local", num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
 
     def tasks(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
         task = ray.remote(num_cpus=1)(job)
