@@ -34,6 +34,28 @@ UP_HEIGHT = 1.0
 Query = tuple[object, ...]
 
 
+def contact_tables(
+    replay: Replay, geoms: np.ndarray, state: np.ndarray, states: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From contacts as geom pairs (k, 2), each of state ``state[i]``: the (states, n, n)
+    entity × entity contact matrices and the (states, n) entities touching the left and the
+    right finger (`Replay`'s on one state, `Frames`' on many)."""
+    n = len(replay._ents)
+    g1, g2 = geoms[:, 0], geoms[:, 1]
+    o1, o2 = replay._geom_owner[g1], replay._geom_owner[g2]
+    pairs = np.zeros((states, n + 1, n + 1), dtype=bool)  # n collects "not an entity"
+    pairs[state, o1, o2] = True
+    pairs |= pairs.transpose(0, 2, 1)
+    f1, f2 = replay._finger[g1], replay._finger[g2]
+    left = np.zeros((states, n + 1), dtype=bool)
+    right = np.zeros((states, n + 1), dtype=bool)
+    left[state[f1 == 1], o2[f1 == 1]] = True
+    left[state[f2 == 1], o1[f2 == 1]] = True
+    right[state[f1 == 2], o2[f1 == 2]] = True
+    right[state[f2 == 2], o1[f2 == 2]] = True
+    return pairs[:, :n, :n], left[:, :n], right[:, :n]
+
+
 class Frames:
     """Poses and contacts of ``states`` (rows of flattened states) on ``replay``'s model.
 
@@ -49,7 +71,6 @@ class Frames:
         self.workspaces = replay.workspaces
         self.states = states
         self.row = 0
-        self.contacts = contacts
         model, data = replay.model, replay.data
         S, nq = len(states), model.nq
         self.xpos = np.zeros((S, model.nbody, 3))
@@ -84,26 +105,16 @@ class Frames:
         counts = np.array([len(g) for g in geoms], dtype=int)
         pairs_of = np.concatenate(geoms) if geoms else np.zeros((0, 2), dtype=int)
         s = np.repeat(np.arange(S), counts)
+        self.pairs, self.left, self.right = contact_tables(rp, pairs_of, s, S)
         g1, g2 = pairs_of[:, 0], pairs_of[:, 1]
         o1, o2 = rp._geom_owner[g1], rp._geom_owner[g2]
-        pairs = np.zeros((S, n + 1, n + 1), dtype=bool)  # n collects "not an entity"
-        pairs[s, o1, o2] = True
-        pairs |= pairs.transpose(0, 2, 1)
-        f1, f2 = rp._finger[g1], rp._finger[g2]
-        left = np.zeros((S, n + 1), dtype=bool)
-        right = np.zeros((S, n + 1), dtype=bool)
-        left[s[f1 == 1], o2[f1 == 1]] = True
-        left[s[f2 == 1], o1[f2 == 1]] = True
-        right[s[f1 == 2], o2[f1 == 2]] = True
-        right[s[f2 == 2], o1[f2 == 2]] = True
         arena = np.zeros((S, n + 1), dtype=bool)
         a1, a2 = rp._arena[g1], rp._arena[g2]
         arena[s[a2], o1[a2]] = True
         arena[s[a1], o2[a1]] = True
+        self.arena = arena[:, :n]
         hand = hand_geoms(rp.model)
         touched = hand[g1] != hand[g2]
-        self.pairs, self.left, self.right = pairs[:, :n, :n], left[:, :n], right[:, :n]
-        self.arena = arena[:, :n]
         self.hand_clear = np.bincount(s[touched], minlength=S) == 0
 
     # -- columns: one value per state ----------------------------------------------------------
@@ -113,13 +124,17 @@ class Frames:
         result: np.ndarray = self.xpos[:, self.replay._ents[entity].body]
         return result
 
+    def _boxes(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(S, len(x), 3) origins of entities ``x``; centres, (…, 3, 3) orientations and
+        (len(r), 3) half-sizes of regions ``r``'s sites."""
+        sites = self.replay._sites[r]
+        rot = self.site_xmat[:, r].reshape(len(self.states), len(r), 3, 3)
+        p = self.xpos[:, self.replay._bodies[x]]
+        return p, self.site_xpos[:, sites], rot, self.replay.model.site_size[sites]
+
     def in_region(self, x: np.ndarray, r: np.ndarray) -> np.ndarray:
         """(S, len(x)) In of entities ``x`` in regions ``r`` (LIBERO §2.3; `Replay._in_margin`)."""
-        p = self.xpos[:, self.replay._bodies[x]]
-        sites = self.replay._sites[r]
-        c = self.site_xpos[:, sites]
-        rot = self.site_xmat[:, r].reshape(len(self.states), len(r), 3, 3)
-        size = self.replay.model.site_size[sites]
+        p, c, rot, size = self._boxes(x, r)
         extent = np.abs((rot @ size[None, :, :, None])[..., 0])
         low, high = c - extent, c + extent
         low[..., 2] -= IN_Z_SLACK
@@ -129,11 +144,8 @@ class Frames:
     def _window(self, x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(S, len(x), 3) entities ``x`` in the frames of regions ``r`` (LIBERO multiplies by
         site_xmat itself, not its transpose), and the regions' (1, len(r), 3) half-sizes."""
-        p = self.xpos[:, self.replay._bodies[x]]
-        sites = self.replay._sites[r]
-        c = self.site_xpos[:, sites]
-        rot = self.site_xmat[:, r].reshape(len(self.states), len(r), 3, 3)
-        return (rot @ (p - c)[..., None])[..., 0], self.replay.model.site_size[sites][None]
+        p, c, rot, size = self._boxes(x, r)
+        return (rot @ (p - c)[..., None])[..., 0], size[None]
 
     def on_margin(self, x: np.ndarray, r: np.ndarray, xy_slack: float = 0.0) -> np.ndarray:
         """(S, len(x)) how far inside On's window above regions ``r`` entities ``x`` sit (> 0

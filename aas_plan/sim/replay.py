@@ -22,7 +22,15 @@ from aas_plan.bddl.model import Scene
 from aas_plan.bddl.nodes import PREDICATE_ARITY
 from aas_plan.schema.catalog import Catalog, Threshold, load_catalog
 from aas_plan.sim.assets import SimError, compile_model
-from aas_plan.sim.frames import IN_Z_SLACK, ON_XY_RADIUS, ON_Z_ABOVE, ON_Z_BELOW, UP_HEIGHT, Frames
+from aas_plan.sim.frames import (
+    IN_Z_SLACK,
+    ON_XY_RADIUS,
+    ON_Z_ABOVE,
+    ON_Z_BELOW,
+    UP_HEIGHT,
+    Frames,
+    contact_tables,
+)
 from aas_plan.sim.mj import (
     COLLIDING,
     ROBOT_PREFIXES,
@@ -54,6 +62,11 @@ class _Kind(IntEnum):
     ON_REGION = 4
     ON_ENTITY = 5
     SCALAR = 6
+
+
+#: An atom list as `Replay._evaluate` reads it: kinds, first and second indices (`_plan`), the
+#: joint tests and the atoms left to `holds` (`_joint_plan`).
+_Layout = tuple[np.ndarray, np.ndarray, np.ndarray, "tuple[np.ndarray, ...] | None", np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -212,21 +225,9 @@ class Replay:
     def _contact_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Entity×entity contact matrix and which entities touch the left and right finger."""
         if self._contacts is None:
-            ncon = self.data.ncon
-            g1, g2 = self.data.contact.geom1[:ncon], self.data.contact.geom2[:ncon]
-            o1, o2 = self._geom_owner[g1], self._geom_owner[g2]
-            n = len(self._ents)
-            pairs = np.zeros((n + 1, n + 1), dtype=bool)  # row/column n collects "not an entity"
-            pairs[o1, o2] = True
-            pairs |= pairs.T
-            f1, f2 = self._finger[g1], self._finger[g2]
-            left = np.zeros(n + 1, dtype=bool)
-            right = np.zeros(n + 1, dtype=bool)
-            left[o2[f1 == 1]] = True
-            left[o1[f2 == 1]] = True
-            right[o2[f1 == 2]] = True
-            right[o1[f2 == 2]] = True
-            self._contacts = (pairs[:n, :n], left[:n], right[:n])
+            geoms = self.data.contact.geom[: self.data.ncon]
+            pairs, left, right = contact_tables(self, geoms, np.zeros(len(geoms), dtype=int), 1)
+            self._contacts = (pairs[0], left[0], right[0])
         return self._contacts
 
     # -- predicates ----------------------------------------------------------------------------
@@ -459,10 +460,15 @@ class Replay:
         )
         return plan, np.asarray(rest, dtype=int)
 
-    def _needs(self, atoms: Sequence[GroundAtom]) -> tuple[bool, bool]:
+    def _layout(self, atoms: Sequence[GroundAtom]) -> _Layout:
+        """How `_evaluate` reads each atom (`_plan`), the joint tests, and what `holds` alone decides."""
+        kinds, first, second = self._plan(atoms)
+        joint_atoms, fallback = self._joint_plan(atoms, np.flatnonzero(kinds == _Kind.SCALAR))
+        return kinds, first, second, joint_atoms, fallback
+
+    def _needs(self, layout: _Layout) -> tuple[bool, bool]:
         """Whether these atoms read poses, and whether they read contacts too."""
-        kinds, _, second = self._plan(atoms)
-        _, fallback = self._joint_plan(atoms, np.flatnonzero(kinds == _Kind.SCALAR))
+        kinds, _, second, _, fallback = layout
         contacts = bool(len(fallback)) or bool(
             np.any(np.isin(kinds, (_Kind.HANDEMPTY, _Kind.GRASPED, _Kind.ON_ENTITY)))
         )
@@ -470,11 +476,12 @@ class Replay:
         poses = contacts or bool(np.any(np.isin(kinds, (_Kind.UP, _Kind.IN, _Kind.ON_REGION))))
         return poses, contacts
 
-    def _evaluate(self, frames: Frames, atoms: Sequence[GroundAtom]) -> np.ndarray:
+    def _evaluate(
+        self, frames: Frames, atoms: Sequence[GroundAtom], layout: _Layout | None = None
+    ) -> np.ndarray:
         """(S, len(atoms)) the atoms' values on the states ``frames`` recorded: joint tests
         from the states' qpos, each other kind one array expression over all states."""
-        kinds, first, second = self._plan(atoms)
-        joint_atoms, fallback = self._joint_plan(atoms, np.flatnonzero(kinds == _Kind.SCALAR))
+        kinds, first, second, joint_atoms, fallback = layout or self._layout(atoms)
         rows = frames.states
         values = np.zeros((len(rows), len(atoms)), dtype=bool)
         if joint_atoms is not None:
@@ -533,6 +540,7 @@ class Replay:
             size = f"{1 + nq + nv} values (1 + nq {nq} + nv {nv})"
             raise SimError(f"a state of this model has {size}, got {rows.shape[1:]}")
         chosen = tuple(tuple(a) for a in (atoms if atoms is not None else self.ground_atoms()))
-        poses, contacts = self._needs(chosen)
-        values = self._evaluate(Frames(self, rows, poses=poses, contacts=contacts), chosen)
+        layout = self._layout(chosen)
+        poses, contacts = self._needs(layout)
+        values = self._evaluate(Frames(self, rows, poses=poses, contacts=contacts), chosen, layout)
         return TruthTable(chosen, tuple(frames) if frames is not None else tuple(range(len(rows))), values)

@@ -149,12 +149,12 @@ def step_cues(
         schema.predicate(f[0]).reading is Reading.CUSTOM for term, pre in checks for f, _ in (*term, *pre)
     )
     site = mujoco.mj_name2id(replay.model, mujoco.mjtObj.mjOBJ_SITE, GRIP_SITE)
-    beta = np.zeros((len(checks), len(chosen)), dtype=bool)
-    pre_ok = np.zeros_like(beta)
     spots = [_focus(replay, step.op, step.args) for step in plan.steps]
     states = demo.states_at(chosen.tolist())
     if custom or not batched:
         return _live_cues(replay, states, chosen, checks, lets_go, problem, domain, site, spots)
+    beta = np.zeros((len(checks), len(chosen)), dtype=bool)
+    pre_ok = np.zeros_like(beta)
     view = Frames(replay, states)
     facts = SchemaFacts(view, problem, domain)
     where = view.site_xpos[:, site] if site >= 0 else np.zeros((len(chosen), 3))
@@ -168,11 +168,7 @@ def step_cues(
     i = 0
     while i < len(chosen):
         view.row, view.read = i, set()
-        clear = view.clear()
-        seen: dict[tuple[Fact, bool], bool] = {}  # a fact two steps share is read once a frame
-        for k, (term, pre) in enumerate(checks):
-            beta[k, i] = (clear or not lets_go[k]) and all(_once(seen, facts, f, False) == v for f, v in term)
-            pre_ok[k, i] = all(_once(seen, facts, f, True) == v for f, v in pre)
+        _read_frame(facts, checks, lets_go, view.clear(), beta, pre_ok, i)
         # the facts are a function of what they read: until one of those reads changes, they hold
         end = view.next_change(view.read, i)
         beta[:, i + 1 : end] = beta[:, i : i + 1]
@@ -205,20 +201,32 @@ def _live_cues(
             where[i] = replay.data.site_xpos[site]
         for k, (kind, index) in enumerate(spots):
             focus[k, i] = replay.data.site_xpos[index] if kind == "site" else replay.data.xpos[index]
-        clear = hand_clear(replay.data, hand)
-        seen: dict[tuple[Fact, bool], bool] = {}
-        for k, (term, pre) in enumerate(checks):
-            beta[k, i] = (clear or not lets_go[k]) and all(_once(seen, facts, f, False) == v for f, v in term)
-            pre_ok[k, i] = all(_once(seen, facts, f, True) == v for f, v in pre)
+        _read_frame(facts, checks, lets_go, hand_clear(replay.data, hand), beta, pre_ok, i)
     return StepCues(chosen, beta, pre_ok, where, focus)
 
 
-def _once(seen: dict[tuple[Fact, bool], bool], facts: SchemaFacts, fact: Fact, precondition: bool) -> bool:
-    key = (fact, precondition)
-    value = seen.get(key)
-    if value is None:
-        value = seen[key] = facts.holds(fact, precondition)
-    return value
+def _read_frame(
+    facts: SchemaFacts,
+    checks: list[tuple[list[tuple[Fact, bool]], list[tuple[Fact, bool]]]],
+    lets_go: list[bool],
+    clear: bool,
+    beta: np.ndarray,
+    pre_ok: np.ndarray,
+    i: int,
+) -> None:
+    """Each step's β (with the hand ``clear`` where it lets go) and preconditions, into column
+    ``i``; a fact two steps share is read once."""
+    seen: dict[tuple[Fact, bool], bool] = {}
+
+    def holds(fact: Fact, precondition: bool) -> bool:
+        key = (fact, precondition)
+        if key not in seen:
+            seen[key] = facts.holds(fact, precondition)
+        return seen[key]
+
+    for k, (term, pre) in enumerate(checks):
+        beta[k, i] = (clear or not lets_go[k]) and all(holds(f, False) == v for f, v in term)
+        pre_ok[k, i] = all(holds(f, True) == v for f, v in pre)
 
 
 def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
