@@ -427,13 +427,17 @@ class _Progress:
             total=total, unit=noun, file=sys.stderr, disable=_NOTES.quiet or not sys.stderr.isatty()
         )
 
-    def step(self, ok: bool) -> None:
-        """One more item done (``ok``: it counts as good)."""
-        self.ok += ok
+    def step(self, good: int) -> None:
+        """One more item done, bringing ``good`` good ones (a bool: it is good; demos of a task)."""
+        self.ok += good
         self.bar.set_postfix_str(f"{self.ok} {self.good}", refresh=False)
         self.bar.update()
         if self.bar.n >= (self.bar.total or 0):
             self.bar.close()
+
+    def close(self) -> None:
+        """Done, whether or not every item came (some were done before, or an error stopped it)."""
+        self.bar.close()
 
     def write(self, text: str) -> None:
         """A line that stays, above the bar."""
@@ -452,8 +456,21 @@ def _non_negative(text: str) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    """``aas-plan generate FILE.bddl -n 10 -o OUT.hdf5``: scripted demos with known boundaries."""
-    if _scene_or_exit(args.bddl_file) is None:
+    """``aas-plan generate FILE.bddl -n 10 -o OUT.hdf5``: scripted demos with known boundaries;
+    with folders, several files or ``--suite``, a corpus (`cmd_generate_corpus`)."""
+    if not args.tasks and not args.suites:
+        _print_err("aas-plan generate: error: give a BDDL file, folders or files of tasks, or --suite NAME")
+        return EXIT_BAD_INPUT
+    if args.suites or len(args.tasks) > 1 or Path(args.tasks[0]).is_dir():
+        return cmd_generate_corpus(args)
+    if args.workers > 1 or args.backend != "process":
+        _print_err(
+            "aas-plan generate: error: --workers and --backend run several tasks at once: give a"
+            " folder, several files or --suite (one task's rollouts run in order)"
+        )
+        return EXIT_BAD_INPUT
+    bddl_file = args.tasks[0]
+    if _scene_or_exit(bddl_file) is None:
         return EXIT_BAD_INPUT
     try:
         from aas_plan.options.generate import generate
@@ -463,7 +480,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     bar = _Progress(args.n, "rollouts", "succeeded")
     try:
         report = generate(
-            args.bddl_file,
+            bddl_file,
             args.n,
             args.output,
             seed=args.seed,
@@ -489,6 +506,54 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if report.failed_path is not None:
         print(f"kept the failed rollouts in {report.failed_path}")
     return EXIT_OK if report.successes else EXIT_REJECTED
+
+
+def cmd_generate_corpus(args: argparse.Namespace) -> int:
+    """``aas-plan generate --suite libero_90 -n 50 -o DIR --workers N``: every task's demos in
+    ``DIR/<suite>/<task>_demo.hdf5``; a run again completes what is missing."""
+    from aas_plan.options.corpus import CorpusError, TaskOutcome, corpus_targets, generate_corpus, suite_tasks
+    from aas_plan.workers import BackendError
+
+    if Path(args.output).is_file():
+        _print_err(f"{args.output}: error: a file: several tasks are written into a folder")
+        return EXIT_BAD_INPUT
+    try:
+        tasks = [*args.tasks, *(path for name in args.suites for path in suite_tasks(name))]
+        targets = corpus_targets(tasks, args.output)
+    except CorpusError as err:
+        _error(err)
+        return EXIT_BAD_INPUT
+    bad = [path for path in targets if _scene_or_exit(path) is None]  # all read before any runs
+    if bad:
+        return EXIT_BAD_INPUT
+    bar = _Progress(len(targets), "tasks", "demos")
+
+    def progress(outcome: TaskOutcome) -> None:
+        if outcome.error:
+            bar.write(f"{outcome.bddl}: error: {outcome.error}")
+        bar.step(outcome.successes)
+
+    try:
+        report = generate_corpus(
+            tasks,
+            args.output,
+            args.n,
+            seed=args.seed,
+            init=args.init,
+            images=args.images,
+            keep_failures=args.keep_failures,
+            max_recoveries=args.max_recoveries,
+            workers=args.workers,
+            backend=args.backend,
+            progress=progress,
+        )
+    except (CorpusError, BackendError) as err:
+        bar.close()
+        _error(err)
+        return EXIT_BAD_INPUT
+    bar.close()
+    print(report.table())
+    return EXIT_REJECTED if report.failed else EXIT_OK
 
 
 def _formats(text: str) -> list[str]:
@@ -646,9 +711,10 @@ def cmd_segment(args: argparse.Namespace) -> int:
 def cmd_batch(args: argparse.Namespace) -> int:
     """``aas-plan batch DIR -o OUT [--workers N] [--backend process|ray]``: slice every demo file of DIR
     into the dataset OUT."""
-    from aas_plan.datasets.batch import BackendError, demo_files, run_batch
+    from aas_plan.datasets.batch import demo_files, run_batch
     from aas_plan.datasets.lerobot import LeRobotError
     from aas_plan.datasets.video import VideoError
+    from aas_plan.workers import BackendError
 
     if not Path(args.folder).is_dir():
         _print_err(f"{args.folder}: error: not a folder")
@@ -722,7 +788,8 @@ EXAMPLES = {
     "metrics": "aas-plan metrics pred.json gold.json",
     "verify": "aas-plan verify demos/bowl.hdf5 --segments seg.json",
     "atoms": "aas-plan atoms demos/bowl.hdf5 --frames 0,60",
-    "generate": "aas-plan generate bddl/tabletop_bowl_on_plate.bddl -n 2 -o demos/bowl.hdf5",
+    "generate": "aas-plan generate bddl/tabletop_bowl_on_plate.bddl -n 2 -o demos/bowl.hdf5"
+    "  (or: --suite libero_90 -n 50 -o corpus --workers 8)",
     "perturb": "aas-plan perturb demos/bowl.hdf5 -o human/bowl.hdf5 --pauses 3 --slow 1.6 --regrasps 1",
     "segment": "aas-plan segment demos/bowl.hdf5 --json -o seg.json",
     "batch": "aas-plan batch demos -o atomic --workers 2",
@@ -825,9 +892,25 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(
         sub, "generate", help="run the scripted options in LIBERO and write demos with known boundaries"
     )
-    p.add_argument("bddl_file", metavar="FILE.bddl")
-    p.add_argument("-n", type=int, default=10, help="rollouts to run (default 10)")
-    p.add_argument("-o", "--output", metavar="OUT.hdf5", required=True)
+    p.add_argument(
+        "tasks", nargs="*", metavar="TASK", help="a BDDL file; or several, or folders of them (a corpus)"
+    )
+    p.add_argument(
+        "--suite",
+        dest="suites",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="every task of a suite LIBERO ships (repeatable; libero_90, libero_goal …)",
+    )
+    p.add_argument("-n", type=_positive, default=10, help="rollouts to run per task (default 10)")
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="OUT",
+        required=True,
+        help="OUT.hdf5 for one task; for a corpus, a folder: OUT/<suite>/<task>_demo.hdf5 (resumed if there)",
+    )
     p.add_argument("--seed", type=int, default=0, help="first init state / reset seed (default 0)")
     p.add_argument(
         "--init",
@@ -848,6 +931,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_non_negative,
         default=MAX_RECOVERIES,
         help=f"how often a rollout may plan again from what it observes (default {MAX_RECOVERIES})",
+    )
+    p.add_argument("--workers", type=_positive, default=1, metavar="N", help="tasks at once (a corpus)")
+    p.add_argument(
+        "--backend",
+        choices=["process", "ray"],
+        default="process",
+        help="worker processes (default) or Ray tasks (a local Ray cluster unless one is joined)",
     )
     p.set_defaults(run=cmd_generate)
 

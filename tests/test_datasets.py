@@ -291,7 +291,8 @@ def test_a_ray_batch_runs_on_a_cluster_of_two_nodes(
 
 
 def test_an_unknown_backend_is_a_clear_error(tmp_path: Path) -> None:
-    from aas_plan.datasets.batch import BackendError, run_batch
+    from aas_plan.datasets.batch import run_batch
+    from aas_plan.workers import BackendError
 
     with pytest.raises(BackendError, match="expected one of process, ray"):
         run_batch(tmp_path, tmp_path / "out", backend="dask")  # type: ignore[arg-type]

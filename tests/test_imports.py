@@ -16,7 +16,7 @@ PACKAGE = Path(aas_plan.__file__).parent
 STAGES: tuple[frozenset[str], ...] = tuple(
     frozenset(s.split())
     for s in (
-        "errors _files libero_paths provenance",
+        "errors _files libero_paths provenance workers",
         "bddl",
         "schema",
         "domain",

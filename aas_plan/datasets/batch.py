@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -20,13 +18,13 @@ from aas_plan.datasets.episodes import Episode, demo_episodes, segment_episodes
 from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.lerobot import LeRobotSummary, Version, write_lerobot
 from aas_plan.datasets.slicing import AtomicSegment, SliceResult, demo_scene, slice_file
-from aas_plan.errors import AASError
 from aas_plan.planning import NoPlan, plan
 from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoFile
 from aas_plan.sim.state_segmenter import StateSegmenter
+from aas_plan.workers import Backend, runner
 
 #: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
 DURATIONS_FILE = "durations.json"
@@ -151,79 +149,6 @@ def demo_files(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> l
     )
 
 
-Backend = Literal["process", "ray"]
-BACKENDS: tuple[Backend, ...] = ("process", "ray")
-
-
-class BackendError(AASError, RuntimeError):
-    """The chosen backend cannot run here (unknown, or its package is not installed)."""
-
-
-Job = Callable[[str, dict[str, Any] | None], Any]
-
-
-Run = Callable[[list[str], Job, dict[str, Any] | None], Iterator[tuple[str, Any]]]
-
-
-@contextmanager
-def _in_processes(workers: int) -> Iterator[Run]:
-    """Jobs in this process (one worker) or in one process pool kept for the whole batch (both
-    passes: its workers' imports stay warm), yielding as each finishes."""
-    if workers <= 1:
-
-        def inline(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
-            for path in files:
-                yield path, job(path, bounds)
-
-        yield inline
-        return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-
-        def pooled(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
-            futures = {pool.submit(job, path, bounds): path for path in files}
-            for future in as_completed(futures):
-                try:
-                    yield futures[future], future.result()
-                except Exception as err:  # the worker itself died (a crash in native code, memory)
-                    yield futures[future], f"worker failed: {type(err).__name__}: {err}"
-
-        yield pooled
-
-
-@contextmanager
-def _on_ray(workers: int) -> Iterator[Run]:
-    """Jobs as Ray tasks: on the cluster already joined, or the one ``RAY_ADDRESS`` names (as on
-    a cluster's own nodes), else on a local one of ``workers`` CPUs started here once for the
-    whole batch (both passes); what this opened is closed at the end (a joined cluster stays)."""
-    try:
-        import ray
-    except ImportError as err:
-        raise BackendError("the ray backend needs Ray: pip install 'aas_plan[ray]'") from err
-    started = not ray.is_initialized()
-    if started and os.environ.get("RAY_ADDRESS"):
-        ray.init(log_to_driver=False)  # join that cluster: its nodes bring their own CPUs
-    elif started:  # a new local cluster, even where `ray start` ran on this machine before
-        ray.init(address="local", num_cpus=max(workers, 1), include_dashboard=False, log_to_driver=False)
-
-    def tasks(files: list[str], job: Job, bounds: dict[str, Any] | None) -> Iterator[tuple[str, Any]]:
-        task = ray.remote(num_cpus=1)(job)
-        pending = {task.remote(path, bounds): path for path in files}
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            path = pending.pop(ready[0])
-            try:
-                result = ray.get(ready[0])
-            except Exception as err:  # the Ray worker itself died
-                result = f"worker failed: {type(err).__name__}: {err}"
-            yield path, result
-
-    try:
-        yield tasks
-    finally:
-        if started:
-            ray.shutdown()
-
-
 def run_batch(
     folder: str | os.PathLike[str],
     out: str | os.PathLike[str],
@@ -242,8 +167,6 @@ def run_batch(
     a first pass. LeRobot datasets hold one episode per atomic segment, or with ``whole_demos``
     one per demo whose every step was kept, its subtask language per frame; MimicGen source
     demos are always whole demos whose every step was kept."""
-    if backend not in BACKENDS:
-        raise BackendError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     unknown = [f for f in formats if f not in FORMATS]
     if unknown or not formats:
         raise ValueError(f"unknown format {unknown or formats}: expected some of {', '.join(FORMATS)}")
@@ -252,7 +175,7 @@ def run_batch(
     done: dict[str, SliceResult | str] = {}
     start = time.perf_counter()
     fitted = durations is None
-    with (_on_ray if backend == "ray" else _in_processes)(workers) as run:
+    with runner(backend, workers) as run:
         if durations is None:
             per_file = [found for _, found in run(files, _cut, None) if not isinstance(found, str)]
             cuts = [c for _, found in per_file for c in found]

@@ -4,6 +4,7 @@ LIBERO's ``_check_success``, and write LIBERO-format HDF5 with the ground-truth 
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from collections.abc import Callable, Iterator
@@ -260,6 +261,7 @@ def generate(
     the hand-over frames in ``boundaries``; with ``keep_failures`` the failed ones go to a file of
     their own beside it (`failures_path`), so the demo file holds successes only."""
     path = os.fspath(bddl)
+    digest = bddl_digest(path)  # of the text read now, whatever becomes of the file meanwhile
     scene = load_bddl(path)
     found = make_plan(scene)
     if isinstance(found, NoPlan):
@@ -352,6 +354,7 @@ def generate(
             "aas-plan generate",
             task=scene.task_name,
             bddl=path,
+            bddl_sha256=digest,
             written=None if written is None else os.fspath(written),
             failed_rollouts=None if failures_file is None else os.fspath(failures_file),
             attempts=n,
@@ -368,6 +371,11 @@ def generate(
             },
         )
     return report
+
+
+def bddl_digest(bddl: str | os.PathLike[str]) -> str:
+    """The SHA-256 of a task file's bytes, which `generate` records: demos say which text made them."""
+    return hashlib.sha256(Path(bddl).read_bytes()).hexdigest()
 
 
 def failures_path(out: str | os.PathLike[str]) -> Path:
