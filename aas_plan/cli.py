@@ -7,9 +7,11 @@ import argparse
 import json
 import os
 import re
+import signal
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -461,7 +463,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
     if not args.tasks and not args.suites:
         _print_err("aas-plan generate: error: give a BDDL file, folders or files of tasks, or --suite NAME")
         return EXIT_BAD_INPUT
-    if args.suites or len(args.tasks) > 1 or Path(args.tasks[0]).is_dir():
+    folder_out = Path(args.output).is_dir() or args.output.endswith(("/", os.sep))
+    if args.suites or len(args.tasks) > 1 or Path(args.tasks[0]).is_dir() or folder_out:
         return cmd_generate_corpus(args)
     if args.workers > 1 or args.backend != "process":
         _print_err(
@@ -518,7 +521,12 @@ def cmd_generate_corpus(args: argparse.Namespace) -> int:
         _print_err(f"{args.output}: error: a file: several tasks are written into a folder")
         return EXIT_BAD_INPUT
     try:
-        tasks = [*args.tasks, *(path for name in args.suites for path in suite_tasks(name))]
+        suites = [path for name in args.suites for path in suite_tasks(name)]
+    except CorpusError as err:
+        _print_err(f"aas-plan generate: error: {err}")
+        return EXIT_BAD_INPUT
+    tasks = [*args.tasks, *suites]
+    try:
         targets = corpus_targets(tasks, args.output)
     except CorpusError as err:
         _error(err)
@@ -550,6 +558,10 @@ def cmd_generate_corpus(args: argparse.Namespace) -> int:
     except (CorpusError, BackendError) as err:
         bar.close()
         _error(err)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # the folder, or a Ray cluster that cannot be reached
+        bar.close()
+        _error(f"{args.output}: {type(err).__name__}: {err}")
         return EXIT_BAD_INPUT
     bar.close()
     print(report.table())
@@ -1038,6 +1050,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     _NOTES.quiet, _NOTES.seen, _NOTES.libero_quirks = args.quiet, set(), args.command == "parse"
     _NOTES.command = args.command
+    with _terminated_as_exit():
+        return _run(args)
+
+
+@contextmanager
+def _terminated_as_exit() -> Iterator[None]:
+    """SIGTERM (``kill``, a pod's stop, a job's time limit) ends the command as Ctrl-C does —
+    an exception, so that worker pools are stopped on the way out — with exit 143."""
+
+    def stop(signum: int, _: object) -> None:
+        raise SystemExit(128 + signum)
+
+    try:
+        previous = signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread: leave the signal as it is
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """The parsed command, with what can go wrong turned into an exit code and one message."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("always", BDDLWarning)  # said once each by _NOTES, not by Python

@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager, contextmanager
 from typing import Any, Literal
 
@@ -39,25 +40,32 @@ def in_processes(workers: int) -> Iterator[Run]:
 
         yield inline
         return
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pools = [ProcessPoolExecutor(max_workers=workers)]
 
     def pooled(items: list[str], job: Job, shared: Any) -> Iterator[tuple[str, Any]]:
-        futures = {pool.submit(job, item, shared): item for item in items}
+        try:
+            futures = {pools[-1].submit(job, item, shared): item for item in items}
+        except BrokenProcessPool:  # a worker died in an earlier run: a new pool for this one
+            pools.append(ProcessPoolExecutor(max_workers=workers))
+            futures = {pools[-1].submit(job, item, shared): item for item in items}
         for future in as_completed(futures):
             try:
                 yield futures[future], future.result()
-            except Exception as err:  # the worker itself died (a crash in native code, memory)
+            except Exception as err:  # a worker died (a crash in native code, memory): the pool
+                # is broken, and every job not yet done comes back so
                 yield futures[future], f"worker failed: {type(err).__name__}: {err}"
 
     try:
         yield pooled
     except BaseException:  # Ctrl-C, say: stop now (a plain exit would run every job still queued)
-        running = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in running:  # what a job was writing is a temp file: its output stays as it was
-            process.terminate()
+        for pool in pools:
+            running = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for process in running:  # a job's output is written whole or not at all (a temp file)
+                process.kill()
         raise
-    pool.shutdown()
+    for pool in pools:
+        pool.shutdown()
 
 
 @contextmanager

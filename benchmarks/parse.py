@@ -6,6 +6,8 @@ the ratio ours / LIBERO's, and where our time goes: the quick reader's nesting p
 whole quick read (nesting and building the scene), the semantic checks, and lark's LALR path on
 the same files (what every file took before the quick reader, and what a file it declines takes).
 LIBERO's side is what a LIBERO env does per task: ``robosuite_parse_problem`` + ``get_problem_info``.
+The quick reader keeps the lines, names and number boxes it has read (LIBERO's files repeat
+them); ``aas_plan_first_read`` empties those before each round, as a fresh process starts.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ def main() -> None:
     from libero.libero.envs.bddl_utils import get_problem_info, robosuite_parse_problem
 
     from aas_plan import BDDLWarning, load_bddl
+    from aas_plan.bddl import build, quick
     from aas_plan.bddl import parser as bddl_parser
-    from aas_plan.bddl import quick
     from aas_plan.bddl.check import scene_issues
     from aas_plan.libero_paths import bddl_files
 
@@ -51,8 +53,15 @@ def main() -> None:
             robosuite_parse_problem(path)
             get_problem_info(path)
 
+    def forgetting() -> None:  # as a fresh process reads them: nothing seen before
+        quick._LINES.clear()
+        quick._NAMES.clear()
+        build._BOXES.clear()
+        ours()
+
     jobs: dict[str, Callable[[], object]] = {
         "aas_plan": ours,
+        "aas_plan_first_read": forgetting,
         "libero": libero,
         "quick_nest": lambda: [quick._nest(t) for t in lowered],
         "quick_read": lambda: [quick.read(t) for t in lowered],
@@ -76,6 +85,8 @@ def main() -> None:
                 "aas_plan_s": round(ours_s, 4),
                 "libero_s": round(libero_s, 4),
                 "ratio_aas_plan_over_libero": round(ours_s / libero_s, 2),
+                "aas_plan_first_read_s": round(best["aas_plan_first_read"], 4),
+                "ratio_first_read_over_libero": round(best["aas_plan_first_read"] / libero_s, 2),
                 "target_ratio": 1.0,
                 "aas_plan_ms_per_file": round(1000 * ours_s / len(files), 3),
                 "libero_ms_per_file": round(1000 * libero_s / len(files), 3),

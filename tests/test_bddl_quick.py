@@ -142,6 +142,27 @@ def test_node_builds_what_model_construct_builds() -> None:
         assert ours == theirs and hash(ours) == hash(theirs) and repr(ours) == repr(theirs)
 
 
+def test_construct_builds_what_model_construct_builds() -> None:
+    """`build.construct` (how a scene is built) against pydantic's own: defaults filled in,
+    the fields given marked as set, the private attributes as given."""
+    span = Span(1, 1, 1, 7)
+    goal = Atom.model_construct(span=span, predicate="open", args=("d",), arg_spans=(span,))
+    private = {"_name_spans": {"d": span}, "_interest_spans": (span,), "_domain_span": None}
+    cases = ({"span": span, "problem": "p", "goal": goal}, {"problem": "p", "language": "x y", "init": ()})
+    attributes = ("__dict__", "__pydantic_fields_set__", "__pydantic_extra__", "__pydantic_private__")
+    for fields in cases:
+        ours = build.construct(Scene, dict(fields), dict(private))
+        theirs = Scene.model_construct(**fields)
+        for name, value in private.items():
+            setattr(theirs, name, value)
+        for attribute in attributes:
+            assert getattr(ours, attribute) == getattr(theirs, attribute), attribute
+        assert list(ours.__dict__) == list(theirs.__dict__)
+    sourced = build.with_source(build.construct(Scene, dict(fields), dict(private)), "f.bddl")
+    copied = theirs.model_copy(update={"source": "f.bddl"})
+    assert sourced.__dict__ == copied.__dict__ and sourced.model_fields_set == copied.model_fields_set
+
+
 def test_keyword_tables_are_the_grammar_s() -> None:
     grammar = Lark(GRAMMAR.read_text(encoding="utf-8"), parser="lalr", lexer="contextual")
     literal = {t.name: t.pattern.value.split("(?!")[0] for t in grammar.terminals}

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import h5py
 import numpy as np
 import pytest
 
@@ -44,7 +45,7 @@ def test_a_corpus_run_again_generates_only_what_is_missing(
     assert main([*command, "--workers", "2"]) == 1  # a task has no demos
     printed = capsys.readouterr().out
     assert "3 tasks: 3 run now, 0 done before" in printed
-    assert f"no demos: {impossible}: ValueError:" in printed and "no plan" in printed
+    assert f"no demos: {impossible.resolve()}: ValueError:" in printed and "no plan" in printed
     files = {p: out / "libero_goal" / f"{p.stem}{DEMO_SUFFIX}" for p in (bowl, drawer)}
     # each task's demo is the one `generate` writes for it alone (a fresh env per task)
     assert _states(files[bowl])[0].tobytes() == _states(bowl_report.path)[0].tobytes()
@@ -104,7 +105,15 @@ def test_cli_corpus_input_errors_say_what_was_expected(
     assert "--workers and --backend run several tasks at once" in capsys.readouterr().err
     assert main(["generate", "--suite", "libero_91", "-o", str(tmp_path / "c")]) == 2
     err = capsys.readouterr().err
-    assert "unknown suite 'libero_91': LIBERO ships" in err and "libero_90" in err
+    assert "aas-plan generate: error: unknown suite 'libero_91': LIBERO ships" in err and "libero_90" in err
+    theirs = tmp_path / "datasets" / "libero_goal" / f"{task.stem}{DEMO_SUFFIX}"  # LIBERO's own demos
+    theirs.parent.mkdir(parents=True)
+    with h5py.File(theirs, "w") as h5:
+        h5.create_group("data").attrs["env_args"] = "{}"
+    before = theirs.read_bytes()
+    assert main(["generate", str(task), "-o", str(tmp_path / "datasets") + "/", "-q"]) == 2
+    assert "demos that no aas-plan generate run made" in capsys.readouterr().err
+    assert theirs.read_bytes() == before
     (tmp_path / "f").write_text("")
     assert main(["generate", str(task), str(task.parent), "-o", str(tmp_path / "f")]) == 2
     assert "a file: several tasks are written into a folder" in capsys.readouterr().err

@@ -9,11 +9,15 @@ raise `Located`, which `parse_bddl` turns into a `BDDLError`.
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import re
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
+
+from pydantic import BaseModel
+from pydantic_core import PydanticUndefined
 
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.nodes import (
@@ -32,6 +36,7 @@ from aas_plan.bddl.nodes import (
 )
 
 N = TypeVar("N", bound=Node)
+M = TypeVar("M", bound=BaseModel)
 
 Word = tuple[str, int, int]
 #: A section as a reader hands it over: its keyword word and the scene fields it sets.
@@ -127,6 +132,11 @@ def angle(word: Word) -> float:
     return float(value)
 
 
+#: Boxes of numbers read before, by their text (the same ranges recur from file to file), at
+#: most `_BOXES_KEPT` of them.
+_BOXES: dict[str, tuple[float, ...]] = {}
+_BOXES_KEPT = 1 << 14
+
 #: ``( word … )`` holding numbers: the word for its '(' and the words inside.
 Numbers = tuple[Word, Sequence[Word]]
 
@@ -138,8 +148,15 @@ def numbers_of(
     if len(words) != size:
         raise Located(f"{what} needs {size} numbers, got {len(words)}", span(lpar), (f"{size} numbers",))
     texts = [w[0] for w in words]
-    if convert is number and _NUMBERS.fullmatch(" ".join(texts)):
-        return tuple(map(float, texts))
+    if convert is number:
+        joined = " ".join(texts)
+        values = _BOXES.get(joined)
+        if values is None and _NUMBERS.fullmatch(joined):
+            if len(_BOXES) >= _BOXES_KEPT:
+                _BOXES.clear()
+            values = _BOXES[joined] = tuple(map(float, texts))
+        if values is not None:
+            return values
     return tuple(convert(w) for w in words)
 
 
@@ -193,8 +210,8 @@ def target(keyword: Word, name: Word) -> RegionKey:
 
 
 def ranges(keyword: Word, boxes: Sequence[Numbers]) -> RegionKey:
-    values = tuple(numbers_of(box, 4, "a range (x_min y_min x_max y_max)") for box in boxes)
-    return keyword, "ranges", values, ("range_spans", tuple(span(box[0]) for box in boxes))
+    values = tuple([numbers_of(box, 4, "a range (x_min y_min x_max y_max)") for box in boxes])
+    return keyword, "ranges", values, ("range_spans", tuple([span(box[0]) for box in boxes]))
 
 
 def yaw_rotation(keyword: Word, pairs: Sequence[Numbers]) -> RegionKey:
@@ -316,10 +333,47 @@ def scene(define: Word, sections: Sequence[Section]) -> Scene:
             kinds[name[0]] = section[:-1]
             table[name[0]] = category[0]
         fields[section] = FrozenDict(table)
-    interest = fields.pop("_interest_spans", ())
-    domain_span = fields.pop("_domain_span", None)
-    built = Scene.model_construct(span=span(define), **fields)
-    built._name_spans = name_spans
-    built._interest_spans = interest
-    built._domain_span = domain_span
+    private = {
+        "_name_spans": name_spans,
+        "_interest_spans": fields.pop("_interest_spans", ()),
+        "_domain_span": fields.pop("_domain_span", None),
+    }
+    return construct(Scene, {"span": span(define), **fields}, private)
+
+
+@functools.cache
+def _defaults(cls: type[BaseModel]) -> tuple[tuple[str, bool, Any], ...]:
+    """Per field of ``cls``, in order: its name, whether its default is a factory, and the default
+    (`PydanticUndefined` for a required field)."""
+    return tuple(
+        (name, info.default_factory is not None, info.default_factory or info.default)
+        for name, info in cls.model_fields.items()
+    )
+
+
+def construct(cls: type[M], given: dict[str, Any], private: dict[str, Any]) -> M:
+    """``cls.model_construct(**given)`` with its private attributes then set to ``private``: the
+    fields not given get their defaults (a required one stays unset). `node` for a class with
+    defaults and private attributes; a test checks it against `model_construct`."""
+    fields: dict[str, Any] = {}
+    for name, factory, default in _defaults(cls):
+        if name in given:
+            fields[name] = given[name]
+        elif factory:
+            fields[name] = default()
+        elif default is not PydanticUndefined:
+            fields[name] = default
+    built = cls.__new__(cls)
+    object.__setattr__(built, "__dict__", fields)
+    object.__setattr__(built, "__pydantic_fields_set__", set(given))
+    object.__setattr__(built, "__pydantic_extra__", None)
+    object.__setattr__(built, "__pydantic_private__", private)
     return built
+
+
+def with_source(scene: Scene, source: str) -> Scene:
+    """A scene just built, that nothing else holds yet, with its ``source`` set: what
+    ``model_copy(update={"source": source})`` gives, without the copy."""
+    scene.__dict__["source"] = source
+    scene.__pydantic_fields_set__.add("source")
+    return scene

@@ -242,9 +242,7 @@ def parse_bddl(text: str, source: str | os.PathLike[str] | None = None, *, stric
         if not lenient:
             raise located
         warnings.warn(BDDLWarning(located), stacklevel=2)
-    if file is not None:
-        scene = scene.model_copy(update={"source": file})
-    return scene
+    return scene if file is None else build.with_source(scene, file)
 
 
 def load_bddl(path: str | os.PathLike[str], *, strict: bool = False) -> Scene:

@@ -1,4 +1,5 @@
-"""A quick reader for well-formed BDDL: one regex pass into nested lists, then `build`.
+"""A quick reader for well-formed BDDL: a regex scan of each line (each distinct line once) into
+nested lists, then `build`.
 
 The grammar (``bddl.lark``) is the definition of the dialect; lark's LALR reads any file and
 says what is wrong with a bad one, at about 3 µs a token. This reader takes the common case (a
@@ -21,10 +22,11 @@ from aas_plan.bddl import build
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.nodes import NAME_PATTERN, Atom, Formula, Region
 
-#: One token per match, after blanks: a newline, a comment, '(', ')' or a word.
-_TOKEN = re.compile(r"[ \t\f\r]*(?:(\n)|;[^\n]*|(\()|(\))|([^\s();]+))")
+#: One token per match within a line, after blanks: a comment, '(', ')' or a word.
+_TOKEN = re.compile(r"[ \t\f\r]*(?:;[^\n]*|(\()|(\))|([^\s();]+))")
 #: Blanks that lark's grammar does not skip (its blanks are space, tab, newline, CR and FF):
-#: this reader would, so a text with any of them is left to lark to report.
+#: this reader would, so a text with any of them is left to lark to report (each line is
+#: searched once, when it is first scanned).
 _UNREAD = re.compile(r"[^\S \t\n\r\f]")
 _NAME = re.compile(NAME_PATTERN)
 
@@ -37,29 +39,52 @@ class _Decline(Exception):
 Items = list[Any]
 
 
+#: A line's tokens, ``(text, column)``: a word, "(" or ")" (never a word: words hold neither).
+Tokens = tuple[tuple[str, int], ...]
+#: The tokens of lines read before. LIBERO's 724 files have 94 k lines but only 1,162 distinct
+#: ones (the same region, fixture and atom lines in file after file), so most lines are looked up
+#: rather than scanned. At most `_LINES_KEPT` lines are kept, then it starts again.
+_LINES: dict[str, Tokens] = {}
+_LINES_KEPT = 1 << 14
+
+
+def _tokens(line: str) -> Tokens:
+    """One line's tokens (1-based columns), from `_LINES` or scanned and kept there."""
+    tokens = _LINES.get(line)
+    if tokens is None:
+        if _UNREAD.search(line):
+            raise _Decline
+        tokens = tuple(
+            (m.group(3) or m.group(1) or m.group(2), m.start(m.lastindex or 0) + 1)
+            for m in _TOKEN.finditer(line)
+            if m.lastindex
+        )
+        if len(_LINES) >= _LINES_KEPT:
+            _LINES.clear()
+        _LINES[line] = tokens
+    return tokens
+
+
 def _nest(text: str) -> Items:
     """The text's top-level items; each word as ``(text, line, column)``."""
     top: Items = [("(", 1, 1)]
     stack: list[Items] = []
     current = top
-    line, line_start = 1, 0
-    for match in _TOKEN.finditer(text):
-        kind = match.lastindex
-        if kind == 4:
-            start = match.start(4)
-            current.append((match.group(4), line, start - line_start + 1))
-        elif kind == 2:
-            start = match.start(2)
-            inner: Items = [("(", line, start - line_start + 1)]
-            current.append(inner)
-            stack.append(current)
-            current = inner
-        elif kind == 3:
-            if not stack:
-                raise _Decline
-            current = stack.pop()
-        elif kind == 1:
-            line, line_start = line + 1, match.end(1)
+    lines = _LINES
+    for number, line in enumerate(text.split("\n"), 1):
+        tokens = lines.get(line) or _tokens(line)
+        for word, column in tokens:
+            if word == "(":
+                inner: Items = [("(", number, column)]
+                current.append(inner)
+                stack.append(current)
+                current = inner
+            elif word == ")":
+                if not stack:
+                    raise _Decline
+                current = stack.pop()
+            else:
+                current.append((word, number, column))
     if stack:
         raise _Decline
     return top
@@ -75,8 +100,25 @@ def _words(items: Items) -> list[build.Word]:
     return items
 
 
+#: Words already found to be NAMEs (a file names each of its objects many times).
+_NAMES: set[str] = set()
+
+
+def _is_name(item: Any) -> bool:
+    if type(item) is not tuple:
+        return False
+    if item[0] in _NAMES:
+        return True
+    if not _NAME.fullmatch(item[0]):
+        return False
+    if len(_NAMES) >= _LINES_KEPT:
+        _NAMES.clear()
+    _NAMES.add(item[0])
+    return True
+
+
 def _name(item: Any) -> build.Word:
-    if type(item) is not tuple or not _NAME.fullmatch(item[0]):
+    if not _is_name(item):
         raise _Decline
     result: build.Word = item
     return result
@@ -84,7 +126,7 @@ def _name(item: Any) -> build.Word:
 
 def _names(items: Items) -> list[build.Word]:
     for item in items:
-        if type(item) is not tuple or not _NAME.fullmatch(item[0]):
+        if not _is_name(item):
             raise _Decline
     return items
 
@@ -108,35 +150,43 @@ def _numbers(item: Any) -> build.Numbers:
     return box[0], _words(box[1:])
 
 
-def _number_lists(items: Items) -> list[build.Numbers]:
+def _number_lists(item: Any) -> list[build.Numbers]:
     """``( ( numbers ) … )``: the one list after a ranges or yaw keyword."""
-    if len(items) != 2:
+    if type(item) is not list:
         raise _Decline
-    return [_numbers(n) for n in _list(items[1])[1:]]
+    out: list[build.Numbers] = []
+    for box in item[1:]:
+        if type(box) is not list:
+            raise _Decline
+        words = box[1:]
+        for word in words:
+            if type(word) is not tuple:
+                raise _Decline
+        out.append((box[0], words))
+    return out
 
 
 def _region_key(item: Any) -> build.RegionKey:
-    key = _list(item)
-    if len(key) < 2 or not _is_word(key[1]):
+    """``( :KEY … )`` inside a region: one list after the keyword (a name, or numbers)."""
+    if type(item) is not list or len(item) != 3 or type(item[1]) is not tuple:
         raise _Decline
-    keyword = key[1]
-    rest = key[1:]
-    if keyword[0] == ":target":
-        return build.target(keyword, _one_name(rest))
-    if keyword[0] == ":ranges":
-        return build.ranges(keyword, _number_lists(rest))
-    if keyword[0] == ":yaw_rotation":
-        return build.yaw_rotation(keyword, _number_lists(rest))
-    if keyword[0] == ":rgba" and len(rest) == 2:
-        return build.rgba(keyword, _numbers(rest[1]))
+    keyword, value = item[1], item[2]
+    key = keyword[0]
+    if key == ":target":
+        return build.target(keyword, _name(value))
+    if key == ":ranges":
+        return build.ranges(keyword, _number_lists(value))
+    if key == ":yaw_rotation":
+        return build.yaw_rotation(keyword, _number_lists(value))
+    if key == ":rgba":
+        return build.rgba(keyword, _numbers(value))
     raise _Decline
 
 
 def _region(item: Any) -> Region:
-    region = _list(item)
-    if len(region) < 2:
+    if type(item) is not list or len(item) < 2:
         raise _Decline
-    return build.region(_name(region[1]), [_region_key(k) for k in region[2:]])
+    return build.region(_name(item[1]), [_region_key(k) for k in item[2:]])
 
 
 def _typed(items: Items) -> list[tuple[build.Word, build.Word]]:
@@ -218,8 +268,6 @@ def _section(item: Any) -> build.Section:
 
 def read(text: str) -> Scene | None:
     """The scene of lowercased BDDL text, or None when lark should read it (see the module)."""
-    if _UNREAD.search(text):
-        return None
     # A read allocates a few thousand small lists, tuples and nodes that all survive and form
     # no cycles; the cyclic collector would sweep the whole heap for them several times a file.
     collecting = gc.isenabled()

@@ -25,6 +25,7 @@ from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoFile
 from aas_plan.sim.state_segmenter import StateSegmenter
 from aas_plan.workers import Backend, runner
+from aas_plan.workers import BackendError as BackendError  # where it was before aas_plan.workers
 
 #: Where a batch writes the duration bounds its Stage III used, in the dataset folder.
 DURATIONS_FILE = "durations.json"

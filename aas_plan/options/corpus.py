@@ -5,26 +5,32 @@ again generates only the tasks still missing, and refuses to mix in a task made 
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import h5py
+
 from aas_plan.errors import AASError
 from aas_plan.libero_paths import bddl_dir, libero_root
 from aas_plan.options.execute import MAX_RECOVERIES
-from aas_plan.options.generate import bddl_digest, generate, stats_path
-from aas_plan.provenance import write_provenance
+from aas_plan.options.generate import GENERATOR, bddl_digest, generate, stats_path
+from aas_plan.provenance import PACKAGES, versions, write_provenance
 from aas_plan.workers import Backend, runner
 
 #: LIBERO's name for a task's demo file, in a folder per suite.
 DEMO_SUFFIX = "_demo.hdf5"
 #: What a corpus run writes at the top of its folder: every task's outcome and the settings.
 CORPUS_FILE = "generation.json"
+#: The lock a corpus run holds in its folder, so that two runs never write one corpus at once.
+LOCK_FILE = ".generate.lock"
 
 
 class CorpusError(AASError, ValueError):
@@ -110,11 +116,12 @@ def suite_tasks(name: str) -> list[Path]:
 
 
 def corpus_targets(tasks: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str]) -> dict[str, Path]:
-    """Each task file (or every ``*.bddl`` under a folder, in name order) → where its demos go:
-    ``out/<the file's folder>/<task>_demo.hdf5``, its folder being its suite for LIBERO's own."""
+    """Each task file (or every ``*.bddl`` under a folder, in name order), as an absolute path →
+    where its demos go: ``out/<the file's folder>/<task>_demo.hdf5`` (absolute), its folder
+    being its suite for LIBERO's own."""
     files: list[Path] = []
     for given in tasks:
-        path = Path(given)
+        path = Path(given).resolve()  # the same target from any working directory, on any node
         if path.is_dir():
             found = sorted(path.rglob("*.bddl"))
             if not found:
@@ -127,11 +134,12 @@ def corpus_targets(tasks: Sequence[str | os.PathLike[str]], out: str | os.PathLi
     targets: dict[str, Path] = {}
     writers: dict[Path, str] = {}
     seen: set[Path] = set()
+    root = Path(out).resolve()
     for path in files:
-        if path.resolve() in seen:
+        if path in seen:
             continue  # named twice (a file and its folder)
-        seen.add(path.resolve())
-        target = Path(out) / path.parent.name / f"{path.stem}{DEMO_SUFFIX}"
+        seen.add(path)
+        target = root / path.parent.name / f"{path.stem}{DEMO_SUFFIX}"
         if target in writers:
             raise CorpusError(f"{path} and {writers[target]} would both write {target}: rename one")
         writers[target] = os.fspath(path)
@@ -141,12 +149,19 @@ def corpus_targets(tasks: Sequence[str | os.PathLike[str]], out: str | os.PathLi
     return targets
 
 
-def _earlier(bddl: str, target: Path, wanted: GenerationSettings) -> TaskOutcome | None:
+def _earlier(
+    bddl: str, target: Path, wanted: GenerationSettings, now: dict[str, str | None]
+) -> TaskOutcome | None:
     """The task's outcome if an earlier run finished it with these settings; None if it is still
     to do (never run, interrupted, or its demo file removed since)."""
     stats = stats_path(target)
     if not stats.exists():
-        return None
+        if target.exists() and not _ours(target):
+            raise CorpusError(
+                f"{target}: demos that no aas-plan generate run made (LIBERO's own, say) are there;"
+                " give another output folder: a corpus never writes over them"
+            )
+        return None  # never run, or cut off before its statistics were written
     try:
         record = json.loads(stats.read_text(encoding="utf-8"))
         made = GenerationSettings(n=record["attempts"], **record["settings"])
@@ -176,7 +191,29 @@ def _earlier(bddl: str, target: Path, wanted: GenerationSettings) -> TaskOutcome
         )
     if outcome.successes and not target.exists():
         return None  # its demos were removed: make them again
+    differ = _versions_differ(record, now)
+    if differ:
+        warnings.warn(f"{stats}: kept, though generated with {', '.join(differ)}", stacklevel=3)
     return outcome
+
+
+def _ours(demo_file: Path) -> bool:
+    """Whether a demo file is one `generate` wrote (its ``generator`` attribute says so)."""
+    try:
+        with h5py.File(demo_file, "r") as h5:
+            return bool(h5["data"].attrs.get("generator") == GENERATOR)
+    except (OSError, KeyError):
+        return False
+
+
+def _versions_differ(record: dict[str, Any], now: dict[str, str | None]) -> list[str]:
+    """The packages whose versions (`provenance.versions`) a task's record names otherwise."""
+    made = record.get("versions") or {}
+    return [
+        f"{name} {made[name]} (now {now.get(name)})"
+        for name in PACKAGES
+        if name in made and made[name] != now.get(name)
+    ]
 
 
 def _generate_task(bddl: str, shared: dict[str, Any]) -> dict[str, Any] | str:
@@ -228,7 +265,39 @@ def generate_corpus(
     libero_root()  # the libero extra, before anything starts
     settings = GenerationSettings(n, seed, init, images, keep_failures, max_recoveries)
     targets = corpus_targets(tasks, out)
-    before = {bddl: _earlier(bddl, target, settings) for bddl, target in targets.items()}
+    with _only_run(Path(out)):
+        return _generate(targets, Path(out), settings, workers, backend, progress)
+
+
+@contextmanager
+def _only_run(out: Path) -> Iterator[None]:
+    """Hold ``out``'s lock file for a run (another run into it at once is refused); creating it
+    also shows that ``out`` can be written, before any rollout runs."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        handle = open(out / LOCK_FILE, "a+b")  # noqa: SIM115 - held for the run
+    except OSError as err:
+        raise CorpusError(f"{out}: cannot write there: {err.strerror or err}") from None
+    with handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise CorpusError(f"{out}: another aas-plan generate run is writing there") from None
+        except OSError:
+            pass  # a file system without locks: the run goes on unguarded
+        yield
+
+
+def _generate(
+    targets: dict[str, Path],
+    out: Path,
+    settings: GenerationSettings,
+    workers: int,
+    backend: Backend,
+    progress: Callable[[TaskOutcome], None] | None,
+) -> CorpusReport:
+    now = versions()
+    before = {bddl: _earlier(bddl, target, settings, now) for bddl, target in targets.items()}
     todo = [bddl for bddl, done in before.items() if done is None]
     outcomes: dict[str, TaskOutcome] = {b: done for b, done in before.items() if done is not None}
     for done in outcomes.values():
@@ -251,9 +320,9 @@ def generate_corpus(
                 outcomes[bddl] = outcome
                 if progress:
                     progress(outcome)
-    report = CorpusReport(Path(out), [outcomes[b] for b in targets], time.perf_counter() - start)
+    report = CorpusReport(out, [outcomes[b] for b in targets], time.perf_counter() - start)
     write_provenance(
-        Path(out) / CORPUS_FILE,
+        out / CORPUS_FILE,
         "aas-plan generate",
         tasks=[asdict(t) for t in report.tasks],
         settings=asdict(settings),

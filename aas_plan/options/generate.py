@@ -36,6 +36,8 @@ SETTLE_STEPS = 3
 SETTLE_MAX = 80
 SETTLED = 0.01
 CAMERAS = {"agentview": "agentview_rgb", "robot0_eye_in_hand": "eye_in_hand_rgb"}
+#: What a demo file `generate` wrote says made it (its ``generator`` attribute).
+GENERATOR = "aas_plan.options"
 
 
 @dataclass
@@ -340,7 +342,7 @@ def generate(
             "bddl_file_name": path,
             "bddl_file_content": Path(path).read_text(encoding="utf-8"),
             "plan": json.dumps([str(s) for s in found.steps]),
-            "generator": "aas_plan.options",
+            "generator": GENERATOR,
         }
         written = write_demo_file(out, records, attrs=file_attrs)
         if failed:
