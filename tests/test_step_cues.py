@@ -34,3 +34,19 @@ def test_turn_and_heading_are_the_same_on_keyframes_as_on_every_frame() -> None:
         assert some.turn(3)[np.abs(rows - 30) <= 2].max() > 0.2  # and the corner is still one
         # the speed between keyframes is the mean over the frames between them
         assert np.allclose(some.speed()[:-1], 0.01, atol=0.003)
+
+
+def test_held_sums_each_run_of_beta_as_a_loop_over_the_frames_does() -> None:
+    """`_held` (one cumsum a run) equals, bit for bit, the frame-by-frame loop it replaced."""
+    from aas_plan.sim.state_segmenter import _held
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 300):
+        beta = rng.random((4, n)) < 0.7
+        beta[1] = True  # β holding throughout (frame 0 still counts as a failure)
+        beta[2] = False
+        moving = rng.random(n) * rng.integers(0, 3, n) / 1.37
+        loop = np.zeros((4, n))
+        for i in range(1, n):
+            loop[:, i] = np.where(beta[:, i], loop[:, i - 1] + moving[i - 1], 0.0)
+        assert _held(beta, moving).tobytes() == loop.tobytes()

@@ -69,7 +69,7 @@ class Frames:
         self.replay = replay
         self.scene: Scene = replay.scene
         self.workspaces = replay.workspaces
-        self.states = states
+        self.states = states = np.asarray(states)
         self.row = 0
         model, data = replay.model, replay.data
         S, nq = len(states), model.nq
@@ -79,14 +79,17 @@ class Frames:
         geoms: list[np.ndarray] = []
         if poses or contacts:
             sites = replay._sites
-            for row, state in enumerate(states):
-                data.qpos[:] = state[1 : 1 + nq]
-                mujoco.mj_kinematics(model, data)
-                self.xpos[row] = data.xpos
-                self.site_xpos[row] = data.site_xpos
-                self.site_xmat[row] = data.site_xmat[sites]
+            # the data's arrays, once: each attribute read makes a new view (~0.3 µs)
+            qpos, xpos, site_xpos, site_xmat = data.qpos, data.xpos, data.site_xpos, data.site_xmat
+            kinematics, collision = mujoco.mj_kinematics, mujoco.mj_collision
+            for row, q in enumerate(states[:, 1 : 1 + nq]):
+                qpos[:] = q
+                kinematics(model, data)
+                self.xpos[row] = xpos
+                self.site_xpos[row] = site_xpos
+                self.site_xmat[row] = site_xmat[sites]
                 if contacts:
-                    mujoco.mj_collision(model, data)
+                    collision(model, data)
                     geoms.append(data.contact.geom[: data.ncon].copy())
         if S:
             replay.set_state(states[-1])

@@ -241,6 +241,22 @@ def _focus(replay: Replay, op: str, args: Sequence[str]) -> tuple[str, int]:
     return "body", max(int(body), 0)
 
 
+def _held(beta: np.ndarray, moving: np.ndarray) -> np.ndarray:
+    """(K, n) how long each step's β has held so, up to each evaluated frame: ``moving`` summed
+    since β last failed (0 where it fails, and at frame 0). Each run of β is one `np.cumsum`,
+    which adds in order, as a loop over the frames would."""
+    K, n = beta.shape
+    held = np.zeros((K, n))
+    for k in range(K):
+        # a run: frames i..e-1 where β holds, after frame i-1 (where it failed, or frame 0)
+        ok = beta[k].copy()
+        ok[0] = False
+        edges = np.flatnonzero(np.diff(np.concatenate([[False], ok, [False]]).astype(np.int8)))
+        for start, end in zip(edges[::2], edges[1::2], strict=True):
+            held[k, start:end] = np.cumsum(moving[start - 1 : end - 1])
+    return held
+
+
 @dataclass
 class StateSegmenter:
     """Segment a replayable demo (`aas_plan.sim.Demo`) into the plan's steps from its states.
@@ -294,10 +310,7 @@ class StateSegmenter:
         # adds none, slow motion no more than brisk)
         moving = (speed * pace > MOVING) * np.diff(np.append(f, T)) / pace
         active = np.concatenate([[0.0], np.cumsum(moving)])
-        # how long β has held so, up to each evaluated frame
-        held = np.zeros((K, n))
-        for i in range(1, n):
-            held[:, i] = np.where(cues.beta[:, i], held[:, i - 1] + moving[i - 1], 0.0)
+        held = _held(cues.beta, moving)
         turn = cues.turn(self.turn_span * pace)
         calm = np.minimum(speed * pace / self.v_ref, 3.0) / 3.0 + (1.0 - turn)  # low: a boundary
         heading = cues.heading(self.heading_span * pace, self.min_move)
