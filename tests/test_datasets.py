@@ -22,9 +22,38 @@ import pytest
 
 from aas_plan.datasets import export, slice_file
 from aas_plan.datasets.export import read_manifest
+from aas_plan.planning import plan
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim import DemoFile
 from aas_plan.sim.demos import DemoFileError
+from aas_plan.sim.state_segmenter import step_cues
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_the_first_pass_cues_kept_for_the_second_slice_as_cues_computed_again(
+    generated: dict[str, Any], tmp_path: Path
+) -> None:
+    from aas_plan.datasets.batch import _cut, _kept_cues, _slice
+
+    _, report = generated["bowl"]
+    path = str(report.path)
+    assert _kept_cues(str(tmp_path), path) is None  # nothing kept yet
+    shared: dict[str, Any] = {"bounds": None, "cues": str(tmp_path)}
+    assert not isinstance(_cut(path, shared), str)
+    kept = _kept_cues(str(tmp_path), path)
+    assert kept is not None and sorted(kept) == ["demo_0", "demo_1"]
+    with DemoFile(path) as demos:
+        scene = demos.scene()
+        found = plan(scene)
+        for demo in demos:
+            fresh = step_cues(demo, scene, found)
+            for name, value in vars(fresh).items():
+                got = getattr(kept[demo.demo_id], name)
+                assert got.dtype == value.dtype and np.array_equal(got, value), name
+    with_kept, again = _slice(path, shared), _slice(path, {"bounds": None, "cues": None})
+    assert not isinstance(with_kept, str) and not isinstance(again, str)
+    assert with_kept.segments == again.segments and with_kept.left_out == again.left_out
 
 
 @pytest.mark.libero

@@ -7,13 +7,18 @@ row records its segment's."""
 
 from __future__ import annotations
 
+import hashlib
 import os
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
+
+from aas_plan._files import atomic_target
 from aas_plan.datasets.episodes import Episode, demo_episodes, segment_episodes
 from aas_plan.datasets.export import ExportSummary, export
 from aas_plan.datasets.lerobot import LeRobotSummary, Version, write_lerobot
@@ -23,7 +28,7 @@ from aas_plan.provenance import write_provenance
 from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import FAILURES_SUFFIX, DemoFile
-from aas_plan.sim.state_segmenter import StateSegmenter
+from aas_plan.sim.state_segmenter import StateSegmenter, StepCues, step_cues
 from aas_plan.workers import Backend, runner
 from aas_plan.workers import BackendError as BackendError  # where it was before aas_plan.workers
 
@@ -104,26 +109,29 @@ class BatchReport:
         return "\n".join(f"{name:<24}{value}" for name, value in rows)
 
 
-def _slice(path: str, bounds: dict[str, Any] | None = None) -> SliceResult | str:
-    """One file in a worker, Stage III checking lengths against ``bounds`` (`DurationModel.to_data`;
-    the schema's when None); an error comes back as its message, never as a dead worker."""
+def _slice(path: str, shared: dict[str, Any]) -> SliceResult | str:
+    """One file in a worker, Stage III checking lengths against ``shared["bounds"]``
+    (`DurationModel.to_data`; the schema's when None), with the cues the first pass kept in
+    ``shared["cues"]`` where it could; an error comes back as its message, never as a dead worker."""
     import warnings
 
     with warnings.catch_warnings():  # the BDDL's warnings are LIBERO's quirks, not this file's fault
         warnings.simplefilter("ignore")
         try:
+            bounds = shared["bounds"]
             durations = DurationModel.from_data(bounds) if bounds is not None else None
-            return slice_file(path, segmenter=StateSegmenter(durations=durations))
+            cues = _kept_cues(shared.get("cues"), path)
+            return slice_file(path, segmenter=StateSegmenter(durations=durations), cues=cues)
         except Exception as err:
             return f"{type(err).__name__}: {err}"
 
 
-def _cut(path: str, bounds: dict[str, Any] | None = None) -> tuple[str, list[Segmentation]] | str:
+def _cut(path: str, shared: dict[str, Any]) -> tuple[str, list[Segmentation]] | str:
     """The first pass over one file: its task and its demos segmented with no duration bounds
-    (what the predicates cut), for the fit; an error comes back as its message."""
+    (what the predicates cut), for the fit; their cues kept in ``shared["cues"]`` for the
+    second pass; an error comes back as its message."""
     import warnings
 
-    del bounds  # the same call shape as `_slice`
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
@@ -133,10 +141,44 @@ def _cut(path: str, bounds: dict[str, Any] | None = None) -> tuple[str, list[Seg
                 found = plan(scene)
                 if isinstance(found, NoPlan):
                     return f"{scene.task_name}: no plan: {found.message}"
-                cuts = (segmenter.segment(demo, scene, found) for demo in demos)
-                return scene.task_name, [c for c in cuts if isinstance(c, Segmentation)]
+                cues = {demo.demo_id: step_cues(demo, scene, found) for demo in demos}
+                cuts = [segmenter.segment(demo, scene, found, cues=cues[demo.demo_id]) for demo in demos]
+            _keep_cues(shared.get("cues"), path, cues)
+            return scene.task_name, [c for c in cuts if isinstance(c, Segmentation)]
         except Exception as err:
             return f"{type(err).__name__}: {err}"
+
+
+def _cues_file(folder: str, path: str) -> Path:
+    return Path(folder) / f"{hashlib.sha1(os.path.abspath(path).encode()).hexdigest()}.npz"
+
+
+def _keep_cues(folder: str | None, path: str, cues: dict[str, StepCues]) -> None:
+    """Keep one file's cues for the second pass (where ``folder`` is this node's: elsewhere,
+    as on another node of a cluster, the second pass computes them again)."""
+    if folder is None or not Path(folder).is_dir():
+        return
+    arrays = {f"{demo}/{name}": value for demo, c in cues.items() for name, value in vars(c).items()}
+    try:
+        with atomic_target(_cues_file(folder, path)) as tmp, open(tmp, "wb") as out:
+            np.savez(out, **arrays)
+    except OSError:
+        pass
+
+
+def _kept_cues(folder: str | None, path: str) -> dict[str, StepCues] | None:
+    """The cues `_keep_cues` kept for ``path``, by demo; None where there are none here."""
+    if folder is None:
+        return None
+    try:
+        with np.load(_cues_file(folder, path), allow_pickle=False) as data:
+            fields: dict[str, dict[str, np.ndarray]] = {}
+            for key in data.files:
+                demo, name = key.rsplit("/", 1)
+                fields.setdefault(demo, {})[name] = data[key]
+    except OSError:
+        return None
+    return {demo: StepCues(**values) for demo, values in fields.items()}
 
 
 def demo_files(folder: str | os.PathLike[str], out: str | os.PathLike[str]) -> list[str]:
@@ -176,14 +218,16 @@ def run_batch(
     done: dict[str, SliceResult | str] = {}
     start = time.perf_counter()
     fitted = durations is None
-    with runner(backend, workers) as run:
+    with runner(backend, workers) as run, tempfile.TemporaryDirectory(prefix="aas_cues_") as kept:
+        shared: dict[str, Any] = {"bounds": None, "cues": None}
         if durations is None:
-            per_file = [found for _, found in run(files, _cut, None) if not isinstance(found, str)]
+            shared["cues"] = kept  # the first pass's cues, for the second (on this node)
+            per_file = [found for _, found in run(files, _cut, shared) if not isinstance(found, str)]
             cuts = [c for _, found in per_file for c in found]
             tasks = [task for task, found in per_file for _ in found]
             durations = DurationModel.from_schema().fit(cuts, tasks=tasks)
-        report.durations = durations.to_data()
-        for path, result in run(files, _slice, report.durations):
+        report.durations = shared["bounds"] = durations.to_data()
+        for path, result in run(files, _slice, shared):
             done[path] = result
             if progress:
                 progress(path, result)

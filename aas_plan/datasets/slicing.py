@@ -4,7 +4,7 @@ replayed states, validate (Stage III), verify pre/postconditions, and keep what 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,7 +16,7 @@ from aas_plan.segments.durations import DurationModel
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import DemoFile, DemoFileError, demo_order
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.state_segmenter import StateSegmenter
+from aas_plan.sim.state_segmenter import StateSegmenter, StepCues
 from aas_plan.sim.verify import verify
 
 
@@ -90,10 +90,12 @@ def slice_file(
     bddl: str | os.PathLike[str] | None = None,
     segmenter: StateSegmenter | None = None,
     verified_only: bool = True,
+    cues: Mapping[str, StepCues] | None = None,
 ) -> SliceResult:
     """Plan → segment → validate → verify every demo of ``path``. A demo whose segmentation is
     rejected gives no segments; with ``verified_only``, a segment whose own pre/postconditions
-    fail on the replayed states is left out (and listed in ``left_out`` as ``demo_i/k``)."""
+    fail on the replayed states is left out (and listed in ``left_out`` as ``demo_i/k``).
+    ``cues``: the demos' `step_cues`, by demo id, where already computed (the others are)."""
     segmenter = segmenter or StateSegmenter()
     durations = segmenter.durations or DurationModel.from_schema()
     result = SliceResult(os.fspath(path))
@@ -107,7 +109,7 @@ def slice_file(
             result.demos += 1
             result.frames += demo.T
             replay = Replay.from_demo(demo, scene)
-            seg = segmenter.segment(demo, scene, found, replay=replay)
+            seg = segmenter.segment(demo, scene, found, replay=replay, cues=(cues or {}).get(demo.demo_id))
             if not isinstance(seg, Segmentation):
                 result.rejected[demo.demo_id] = seg.reasons
                 continue
