@@ -457,6 +457,17 @@ def _non_negative(text: str) -> int:
     return value
 
 
+def _rollout_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """How ``generate`` runs each rollout, as the command line gave it (one task or a corpus)."""
+    return {
+        "seed": args.seed,
+        "init": args.init,
+        "images": args.images,
+        "keep_failures": args.keep_failures,
+        "max_recoveries": args.max_recoveries,
+    }
+
+
 def cmd_generate(args: argparse.Namespace) -> int:
     """``aas-plan generate FILE.bddl -n 10 -o OUT.hdf5``: scripted demos with known boundaries;
     with folders, several files or ``--suite``, a corpus (`cmd_generate_corpus`)."""
@@ -486,12 +497,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
             bddl_file,
             args.n,
             args.output,
-            seed=args.seed,
-            init=args.init,
-            images=args.images,
-            keep_failures=args.keep_failures,
             progress=lambda rollout: bar.step(rollout.success),
-            max_recoveries=args.max_recoveries,
+            **_rollout_settings(args),
         )
     except ImportError as err:
         _error(err)
@@ -546,14 +553,10 @@ def cmd_generate_corpus(args: argparse.Namespace) -> int:
             tasks,
             args.output,
             args.n,
-            seed=args.seed,
-            init=args.init,
-            images=args.images,
-            keep_failures=args.keep_failures,
-            max_recoveries=args.max_recoveries,
             workers=args.workers,
             backend=args.backend,
             progress=progress,
+            **_rollout_settings(args),
         )
     except (CorpusError, BackendError) as err:
         bar.close()
