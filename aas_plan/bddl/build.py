@@ -16,7 +16,6 @@ import warnings
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, TypeVar
 
-from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
 from aas_plan.bddl.model import Scene
@@ -36,7 +35,6 @@ from aas_plan.bddl.nodes import (
 )
 
 N = TypeVar("N", bound=Node)
-M = TypeVar("M", bound=BaseModel)
 
 Word = tuple[str, int, int]
 #: A section as a reader hands it over: its keyword word and the scene fields it sets.
@@ -342,7 +340,7 @@ def scene(define: Word, sections: Sequence[Section]) -> Scene:
 
 
 @functools.cache
-def _defaults(cls: type[BaseModel]) -> tuple[tuple[str, bool, Any], ...]:
+def _defaults(cls: type[Node]) -> tuple[tuple[str, bool, Any], ...]:
     """Per field of ``cls``, in order: its name, whether its default is a factory, and the default
     (`PydanticUndefined` for a required field)."""
     return tuple(
@@ -351,7 +349,7 @@ def _defaults(cls: type[BaseModel]) -> tuple[tuple[str, bool, Any], ...]:
     )
 
 
-def construct(cls: type[M], given: dict[str, Any], private: dict[str, Any]) -> M:
+def construct(cls: type[N], given: dict[str, Any], private: dict[str, Any]) -> N:
     """``cls.model_construct(**given)`` with its private attributes then set to ``private``: the
     fields not given get their defaults (a required one stays unset). `node` for a class with
     defaults and private attributes; a test checks it against `model_construct`."""
@@ -363,10 +361,8 @@ def construct(cls: type[M], given: dict[str, Any], private: dict[str, Any]) -> M
             fields[name] = default()
         elif default is not PydanticUndefined:
             fields[name] = default
-    built = cls.__new__(cls)
-    object.__setattr__(built, "__dict__", fields)
+    built = node(cls, fields)
     object.__setattr__(built, "__pydantic_fields_set__", set(given))
-    object.__setattr__(built, "__pydantic_extra__", None)
     object.__setattr__(built, "__pydantic_private__", private)
     return built
 

@@ -49,19 +49,17 @@ _LINES_KEPT = 1 << 14
 
 
 def _tokens(line: str) -> Tokens:
-    """One line's tokens (1-based columns), from `_LINES` or scanned and kept there."""
-    tokens = _LINES.get(line)
-    if tokens is None:
-        if _UNREAD.search(line):
-            raise _Decline
-        tokens = tuple(
-            (m.group(3) or m.group(1) or m.group(2), m.start(m.lastindex or 0) + 1)
-            for m in _TOKEN.finditer(line)
-            if m.lastindex
-        )
-        if len(_LINES) >= _LINES_KEPT:
-            _LINES.clear()
-        _LINES[line] = tokens
+    """A line not in `_LINES` yet: its tokens (1-based columns), scanned and kept there."""
+    if _UNREAD.search(line):
+        raise _Decline
+    tokens = tuple(
+        (m.group(3) or m.group(1) or m.group(2), m.start(m.lastindex or 0) + 1)
+        for m in _TOKEN.finditer(line)
+        if m.lastindex
+    )
+    if len(_LINES) >= _LINES_KEPT:
+        _LINES.clear()
+    _LINES[line] = tokens
     return tokens
 
 
@@ -72,7 +70,9 @@ def _nest(text: str) -> Items:
     current = top
     lines = _LINES
     for number, line in enumerate(text.split("\n"), 1):
-        tokens = lines.get(line) or _tokens(line)
+        tokens = lines.get(line)
+        if tokens is None:
+            tokens = _tokens(line)
         for word, column in tokens:
             if word == "(":
                 inner: Items = [("(", number, column)]

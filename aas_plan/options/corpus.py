@@ -49,6 +49,10 @@ class GenerationSettings:
     keep_failures: bool = False
     max_recoveries: int = MAX_RECOVERIES
 
+    def rollouts(self) -> dict[str, Any]:
+        """How `generate` runs each rollout: every setting but ``n``, as its keyword arguments."""
+        return {k: v for k, v in asdict(self).items() if k != "n"}
+
 
 @dataclass(frozen=True)
 class TaskOutcome:
@@ -184,7 +188,8 @@ def _earlier(
             f"{stats}: this task was generated with {', '.join(differ)}; give another output"
             " folder, or remove its files to generate it again"
         )
-    if record.get("bddl_sha256", bddl_digest(bddl)) != bddl_digest(bddl):  # older runs kept none
+    digest = bddl_digest(bddl)
+    if record.get("bddl_sha256", digest) != digest:  # older runs kept none
         raise CorpusError(
             f"{stats}: {bddl} has changed since this task's demos were generated; give another"
             " output folder, or remove its files to generate it again"
@@ -222,16 +227,7 @@ def _generate_task(bddl: str, shared: dict[str, Any]) -> dict[str, Any] | str:
     with warnings.catch_warnings():  # LIBERO's own quirks in its task files, not this run's
         warnings.simplefilter("ignore")
         try:
-            report = generate(
-                bddl,
-                settings.n,
-                shared["targets"][bddl],
-                seed=settings.seed,
-                init=settings.init,
-                images=settings.images,
-                keep_failures=settings.keep_failures,
-                max_recoveries=settings.max_recoveries,
-            )
+            report = generate(bddl, settings.n, shared["targets"][bddl], **settings.rollouts())
         except Exception as err:
             return f"{type(err).__name__}: {err}"
     return {
