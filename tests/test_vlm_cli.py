@@ -38,6 +38,19 @@ def _reply(truth: Segmentation, shift: int = 0) -> str:
     return json.dumps({"segments": [{**s, "args": list(s["args"])} for s in segs]})
 
 
+def _copies(demo: Path, tmp_path: Path, n: int = 3) -> Path:
+    """A demo file holding ``n`` copies of ``demo``'s first demo."""
+    import h5py
+
+    copies = tmp_path / "copies.hdf5"
+    with h5py.File(demo) as src, h5py.File(copies, "w") as dst:
+        src.copy(src["data"], dst, name="data")
+        (first,) = list(dst["data"])
+        for i in range(1, n):
+            dst.copy(dst["data"][first], dst["data"], name=f"demo_{100 + i}")
+    return copies
+
+
 def _argv(demo: Path, server: FakeProvider, tmp_path: Path, *more: str) -> list[str]:
     return [
         "segment",
@@ -147,29 +160,58 @@ def test_batch_with_a_vlm_writes_the_replied_segments(
     assert [(m["op"], m["start"], m["end"]) for m in manifest] == [
         (s.op, s.start, s.end) for s in truth.segments
     ]
-    assert json.loads((out / "provenance.json").read_text())["settings"]["durations_fitted"] is False
+    provenance = json.loads((out / "provenance.json").read_text())
+    assert provenance["settings"]["durations_fitted"] is False
+    (source,) = provenance["sources"]
+    (said,) = source["said"].values()
+    assert said["vlm_starts"] == [s.start for s in truth.segments]
+    assert said["tokens"]["replies"] == 1 and provenance["vlm_tokens"] == said["tokens"]
+
+
+@pytest.mark.libero
+def test_batch_workers_ask_about_a_files_demos_at_once_and_count_their_tokens(
+    imaged_demo: Path, server: FakeProvider, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`batch --segmenter vlm+state --vlm-concurrency 3` on a file of three demos: three requests
+    in flight at once in the worker, each demo's tokens and moves in the provenance, and the
+    batch's totals their sum; the key is in none of the files written."""
+    monkeypatch.setenv("OPENAI_API_KEY", KEY)
+    truth = _truth(imaged_demo)
+    server.script = [Answer(text=_reply(truth, shift=9), delay=0.5)]
+    out = tmp_path / "out"
+    argv = ["batch", str(_copies(imaged_demo, tmp_path)), "-o", str(out), "--segmenter", "vlm+state"]
+    argv += ["--vlm", f"openai:{OPENAI_MODEL}", "--vlm-base-url", f"{server.url}/v1", "--no-vlm-cache"]
+    assert main([*argv, "--vlm-concurrency", "3", "-q"]) == 0
+    assert len(server.seen) == 3 and server.most_in_flight == 3
+    provenance = json.loads((out / "provenance.json").read_text())
+    (source,) = provenance["sources"]
+    said = source["said"]
+    assert len(said) == 3 and all(d["tokens"]["replies"] == 1 for d in said.values())
+    prompt_tokens = sum(d["tokens"]["prompt_tokens"] for d in said.values())
+    assert provenance["vlm_tokens"]["prompt_tokens"] == prompt_tokens
+    for one in said.values():
+        assert one["vlm_starts"][1:] == [s.start + 9 for s in truth.segments[1:]]
+        gold = [s.start for s in truth.segments[1:]]
+        assert all(abs(a - b) <= 5 for a, b in zip(one["state_starts"][1:], gold, strict=True))
+        assert {m["cue"] for m in one["moved"]} == {"rest"}
+    written = [p for p in tmp_path.rglob("*") if p.is_file()]
+    assert written and not [p for p in written if KEY.encode() in p.read_bytes()]
 
 
 @pytest.mark.libero
 def test_demos_are_asked_concurrently_and_counted_each(
     imaged_demo: Path, server: FakeProvider, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Three copies of a demo in one file, `--vlm-concurrency 3`: each segmented, each with its
-    own reply's tokens in SEG.vlm.json."""
-    import h5py
-
+    """Three copies of a demo in one file, `--vlm-concurrency 3`: asked at once, each segmented,
+    each with its own reply's tokens in SEG.vlm.json."""
     monkeypatch.setenv("OPENAI_API_KEY", "any")
-    copies = tmp_path / "copies.hdf5"
-    with h5py.File(imaged_demo) as src, h5py.File(copies, "w") as dst:
-        src.copy(src["data"], dst, name="data")
-        (first,) = list(dst["data"])
-        for name in ("demo_101", "demo_102"):
-            dst.copy(dst["data"][first], dst["data"], name=name)
-    server.script = [Answer(text=_reply(_truth(imaged_demo)))]
+    copies = _copies(imaged_demo, tmp_path)
+    server.script = [Answer(text=_reply(_truth(imaged_demo)), delay=0.5)]
     seg = tmp_path / "seg.json"
     argv = _argv(copies, server, tmp_path, "--segmenter", "vlm", "--no-vlm-cache", "--vlm-concurrency", "3")
     assert main([*argv, "--json", "-o", str(seg)]) == 0
     assert len(json.loads(seg.read_text())) == 3 and len(server.seen) == 3
+    assert server.most_in_flight == 3
     said = json.loads((tmp_path / "seg.vlm.json").read_text())
     assert [d["tokens"]["replies"] for d in said["demos"].values()] == [1, 1, 1]
     assert (

@@ -9,6 +9,7 @@ import io
 import json
 import socket
 import threading
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -23,6 +24,7 @@ from aas_plan.errors import EXIT_BAD_INPUT
 from aas_plan.segments import DemoInfo, Segmentation, VLMSegmenter, build_prompt, response_schema
 from aas_plan.vlm import ReplyCache, VLMClient, VLMError, default_cache_dir, vlm_client
 from aas_plan.vlm.cache import request_key
+from aas_plan.vlm.gemini import gemini_schema
 from aas_plan.vlm.retries import backoff, retry_after
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,12 +64,14 @@ SCHEMA = {"type": "object", "properties": {"segments": {"type": "array"}}, "requ
 
 @dataclass
 class Answer:
-    """One scripted answer: a reply text (200), or an HTTP error status, or a hang."""
+    """One scripted answer: a reply text (200), or an HTTP error status, or a hang; ``delay``:
+    seconds taken before answering (so that requests sent at once overlap)."""
 
     text: str = '{"segments": []}'
     status: int = 200
     headers: dict[str, str] = field(default_factory=dict)
     hang: bool = False
+    delay: float = 0.0
 
 
 @dataclass
@@ -102,13 +106,15 @@ def _gemini_body(text: str, model: str) -> dict[str, Any]:
 
 class FakeProvider:
     """A ThreadingHTTPServer on 127.0.0.1 (port 0) answering ``path``'s POSTs from a script
-    (the last answer repeats), recording every request."""
+    (the last answer repeats), recording every request and the most it had in hand at once."""
 
     def __init__(self, path: str, body: Callable[[str, str], dict[str, Any]], model: str) -> None:
         self.path, self.body, self.model = path, body, model
         self.script: list[Answer] = [Answer()]
         self.seen: list[Seen] = []
         self.release = threading.Event()
+        self.in_flight = self.most_in_flight = 0
+        lock = threading.Lock()
         provider = self
 
         class Handler(BaseHTTPRequestHandler):
@@ -120,6 +126,12 @@ class FakeProvider:
                 headers = {k.lower(): v for k, v in self.headers.items()}
                 provider.seen.append(Seen("POST", self.path, headers, json.loads(raw or b"{}")))
                 answer = provider.script.pop(0) if len(provider.script) > 1 else provider.script[0]
+                with lock:
+                    provider.in_flight += 1
+                    provider.most_in_flight = max(provider.most_in_flight, provider.in_flight)
+                time.sleep(answer.delay)
+                with lock:
+                    provider.in_flight -= 1
                 if answer.hang:
                     provider.release.wait(10)
                     return
@@ -313,6 +325,28 @@ class WithFrames:
         return self.client(filled, schema=schema)
 
 
+def test_gemini_gets_the_schema_in_its_subset_allowing_the_same_replies() -> None:
+    """No $schema, no const, no boolean items; a reply the schema allows it allows, and one it
+    refuses (a wrong label, a wrong count) it refuses."""
+    import jsonschema
+
+    schema = response_schema(PLAN, T)
+    sent = gemini_schema(schema)
+    text = json.dumps(sent)
+    assert "$schema" not in sent and '"const"' not in text and '"items": false' not in text
+    good = json.loads(_reply([79, 159, 239, 299]))
+    wrong_op = json.loads(_reply([79, 159, 239, 299]))
+    wrong_op["segments"][0]["op"] = "close"
+    wrong_args = json.loads(_reply([79, 159, 239, 299]))
+    wrong_args["segments"][0]["args"] = ["nothing"]
+    short_ = {"segments": good["segments"][:-1]}
+    for reply in (good, wrong_op, wrong_args, short_):
+        allowed = jsonschema.Draft202012Validator(schema).is_valid(reply)
+        assert jsonschema.Draft202012Validator(sent).is_valid(reply) == allowed
+    assert jsonschema.Draft202012Validator(sent).is_valid(good)
+    assert not jsonschema.Draft202012Validator(sent).is_valid(wrong_op)
+
+
 def test_a_malformed_reply_then_a_good_one_through_the_segmenter(
     provider: tuple[str, FakeProvider], tmp_path: Path
 ) -> None:
@@ -331,7 +365,8 @@ def test_a_malformed_reply_then_a_good_one_through_the_segmenter(
         assert second["messages"][2] == {"role": "assistant", "content": "the robot opens the drawer first"}
         assert "the reply is not JSON" in second["messages"][3]["content"][0]["text"]
     else:
-        assert first["generationConfig"]["responseJsonSchema"] == schema
+        sent = first["generationConfig"]["responseJsonSchema"]
+        assert sent == gemini_schema(schema) and "$schema" not in sent and '"const"' not in json.dumps(sent)
         assert sum("inlineData" in p for p in first["contents"][0]["parts"]) == 4
         assert second["contents"][1] == {
             "role": "model",

@@ -144,16 +144,16 @@ def test_file_images_flipped_upright_match_the_rendered_view(imaged_demo: Path) 
 
 
 @pytest.mark.libero
-def test_vlm_boundaries_move_to_the_states(generated: dict) -> None:
-    """vlm+state: a cut whose boundaries are 12 frames off the truth comes back within 5 of it."""
+@pytest.mark.parametrize("shift", [-20, -12, 7, 20])
+def test_vlm_boundaries_move_to_the_states(generated: dict, shift: int) -> None:
+    """vlm+state: a cut whose boundaries are up to 20 frames off the truth comes back within 5 of
+    it, each placed where the arm rests with the step done and moves off (the ``rest`` cue)."""
+    from aas_plan.bddl import load_bddl
     from aas_plan.planning import plan
     from aas_plan.segments.model import Segmentation
-    from aas_plan.sim.state_segmenter import StateSegmenter
     from aas_plan.vlm.refine import refine_by_states
 
     bddl, report = generated["bowl"]
-    from aas_plan.bddl import load_bddl
-
     scene = load_bddl(bddl)
     found = plan(scene)
     with DemoFile(report.path) as demos:
@@ -161,11 +161,27 @@ def test_vlm_boundaries_move_to_the_states(generated: dict) -> None:
             truth = Segmentation.from_data(demo.attrs["segmentation"], str(report.path))
             segs = [s.model_dump() for s in truth.segments]
             for k in range(1, len(segs)):
-                segs[k]["start"] += 12
-                segs[k - 1]["end"] += 12
+                segs[k]["start"] += shift
+                segs[k - 1]["end"] += shift
             cut = Segmentation.model_validate({**truth.model_dump(), "segments": segs})
-            state = StateSegmenter().segment(demo, scene, found)
-            refined, moved = refine_by_states(cut, demo, scene, found, state=state)
-            assert [m.vlm for m in moved] == [s.start + 12 for s in truth.segments[1:]]
+            refined, moved = refine_by_states(cut, demo, scene, found)
+            assert [m.vlm for m in moved] == [s.start + shift for s in truth.segments[1:]]
             starts = np.array([s.start for s in refined.segments[1:]])
             assert np.abs(starts - [s.start for s in truth.segments[1:]]).max() <= 5, moved
+            assert {m.cue for m in moved} == {"rest"}, moved
+
+
+def test_rests_are_runs_of_small_translation_commands_and_how_they_are_left() -> None:
+    """The rest cue reads the commanded translation: a run below REST of the brisk command, the
+    frame the arm moves off, and how decisively (a jump to full speed beats a creep)."""
+    from aas_plan.vlm.refine import REST, _Rests, command_sizes
+
+    moving = [1.0, 0, 0]
+    actions = np.array([moving] * 5 + [[0, 0, 0]] * 3 + [moving] * 4 + [[0.01, 0, 0]] + [[0.3, 0, 0]] * 4)
+    size = command_sizes(np.hstack([actions, np.zeros((len(actions), 4))]))
+    assert size.max() == pytest.approx(1.0) and size[5] == 0.0
+    rests = _Rests(size, size <= REST)
+    ends = rests.ends(0, len(actions) - 1)
+    assert [(first, c) for first, c, _ in ends] == [(5, 8), (12, 13)]
+    assert ends[0][2] > ends[1][2] > 0
+    assert _Rests(np.zeros(0), np.zeros(0, dtype=bool)).ends(0, 10) == []

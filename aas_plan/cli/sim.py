@@ -197,7 +197,7 @@ def cmd_segment(args: argparse.Namespace) -> int:
             return vlm.dry_run(args, demos, ids, scene, found)
         segmenter = StateSegmenter(durations=durations)
         asker, client = vlm.segmenter(args) if args.segmenter != "state" else (None, None)
-        asked = vlm.run(args, asker, segmenter, demos, ids, scene, found) if asker is not None else {}
+        asked = vlm.run(args, asker, demos, ids, scene, found) if asker is not None else {}
         spent = {demo_id: said for demo_id, (_, said) in asked.items()}
         for demo_id in ids:
             result = (

@@ -62,6 +62,7 @@ def settings(args: argparse.Namespace) -> dict[str, Any]:
         "keyframes": args.keyframes,
         "client": client,
         "frames": frames,
+        "concurrency": args.vlm_concurrency,
     }
 
 
@@ -131,12 +132,13 @@ def record(args: argparse.Namespace, client: Any, per_demo: dict[str, Any]) -> N
 
 
 def make_segmenter(durations: Any, settings: dict[str, Any]) -> Any:
-    """A VLM segmenter (``vlm+state``: `VLMThenStates`) from picklable settings, in a worker:
-    what ``batch --segmenter vlm`` runs instead of the state segmenter."""
-    from aas_plan.vlm.refine import VLMThenStates
+    """A VLM segmenter from picklable settings, in a worker: what ``batch --segmenter vlm`` runs
+    instead of the state segmenter (`Asking`: a file's demos asked at once, what each spent kept)."""
+    from aas_plan.vlm.asking import Asking
 
     asker = vlm_segmenter(durations, settings)
-    return VLMThenStates(asker) if settings["segmenter"] == "vlm+state" else asker
+    then_states = settings["segmenter"] == "vlm+state"
+    return Asking(asker, then_states=then_states, concurrency=settings["concurrency"])
 
 
 def maker(args: argparse.Namespace) -> Any:
@@ -146,52 +148,13 @@ def maker(args: argparse.Namespace) -> Any:
     return None if args.segmenter == "state" else partial(make_segmenter, settings=settings(args))
 
 
-class Tally:
-    """A client as one demo sees it: the usage of each reply it got, though other threads ask
-    the same client at once (`VLMClient.last_usage`)."""
-
-    accepts_schema = True
-
-    def __init__(self, client: Any) -> None:
-        self.client = client
-        self.usage: list[dict[str, Any]] = []
-
-    def __call__(self, messages: list[Any], schema: dict[str, Any] | None = None) -> str:
-        text = str(self.client(messages, schema=schema))
-        self.usage.append(self.client.last_usage())
-        return text
-
-
 def run(
-    args: argparse.Namespace, asker: Any, states: Any, demos: Any, ids: list[str], scene: Any, found: Any
+    args: argparse.Namespace, asker: Any, demos: Any, ids: list[str], scene: Any, found: Any
 ) -> dict[str, tuple[Any, dict[str, object]]]:
     """Each demo's VLM segmentation (``vlm+state``: moved to the states') and what it spent and
-    said: prompts read from the demos in turn, then ``--vlm-concurrency`` requests at once."""
-    import dataclasses
-    from concurrent.futures import ThreadPoolExecutor
+    said (`aas_plan.vlm.asking.Asking`: ``--vlm-concurrency`` requests at once)."""
+    from aas_plan.vlm.asking import Asking
 
-    from aas_plan.segments import Segmentation
-    from aas_plan.vlm.base import tokens_of
-    from aas_plan.vlm.refine import VLMThenStates
-
-    then_states = VLMThenStates(asker, states) if args.segmenter == "vlm+state" else None
-    prompts = {i: asker.prompt(demos[i], scene, found) for i in ids}  # h5py and GL: one at a time
-
-    def one(demo_id: str) -> tuple[Any, Tally]:
-        tally = Tally(asker.client)
-        mine = dataclasses.replace(asker, client=tally)
-        return mine.ask(prompts[demo_id], demos[demo_id], scene, found), tally
-
-    with ThreadPoolExecutor(max_workers=args.vlm_concurrency) as pool:
-        answers = dict(zip(ids, pool.map(one, ids), strict=True))
-    out: dict[str, tuple[Any, dict[str, object]]] = {}
-    for demo_id, (result, tally) in answers.items():
-        said: dict[str, object] = {"tokens": tokens_of(tally.usage)}
-        if isinstance(result, Segmentation):
-            said["vlm_starts"] = [s.start for s in result.segments]
-            if then_states is not None:
-                result, moved = then_states.refine(result, demos[demo_id], scene, found)
-                said["state_starts"] = [s.start for s in result.segments]
-                said["moved"] = [m.__dict__ for m in moved if m.vlm != m.state]
-        out[demo_id] = (result, said)
-    return out
+    asking = Asking(asker, then_states=args.segmenter == "vlm+state", concurrency=args.vlm_concurrency)
+    asking.prefetch([demos[i] for i in ids], scene, found)
+    return {i: (asking.segment(demos[i], scene, found), asking.said[i]) for i in ids}

@@ -86,6 +86,16 @@ class BatchReport:
         """Demos whose segmentation Stage III accepted."""
         return sum(r.segmented for r in self.results)
 
+    @property
+    def tokens(self) -> dict[str, int]:
+        """What a VLM segmenter spent over every file (replies, from the cache, prompt and
+        completion tokens, as its provider reported them); empty for the state segmenter."""
+        out: dict[str, int] = {}
+        for said in (one for r in self.results for one in r.said.values()):
+            for name, value in said.get("tokens", {}).items():
+                out[name] = out.get(name, 0) + int(value)
+        return out
+
     def table(self) -> str:
         """The paper's summary rows: demos, segments, success rate, mean segments per demo."""
         rate = self.segmented / self.demos if self.demos else 0.0
@@ -108,6 +118,15 @@ class BatchReport:
             rows.append((name, f"{done.written} new episodes, {done.episodes} in {done.root}{video}"))
         if self.mimicgen:
             rows.append(("mimicgen", f"{len(self.mimicgen)} source files"))
+        if self.tokens:
+            spent = self.tokens
+            rows.append(
+                (
+                    "vlm",
+                    f"{spent['replies']} replies ({spent['from_cache']} from the cache),"
+                    f" {spent['prompt_tokens']} + {spent['completion_tokens']} tokens",
+                )
+            )
         return "\n".join(f"{name:<24}{value}" for name, value in rows)
 
 
@@ -290,9 +309,11 @@ def run_batch(
                 "rejected": dict(r.rejected),
                 "left_out": dict(r.left_out),
                 "segments": [s.key for s in r.segments],
+                **({"said": r.said} if r.said else {}),
             }
             for r in report.results
         ],
+        **({"vlm_tokens": report.tokens} if report.tokens else {}),
         failed=report.failed,
         settings={
             "durations": report.durations,

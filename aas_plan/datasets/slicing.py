@@ -7,6 +7,7 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict
 
@@ -59,6 +60,9 @@ class SliceResult:
     demos: int = 0
     frames: int = 0  # over all demos read
     plan: Plan | None = None  # the plan every demo was segmented by
+    #: Per demo, what its segmenter said of it where it says anything (a VLM's: the tokens it
+    #: spent, its own boundaries, the moves of ``vlm+state``: `aas_plan.vlm.asking.Asking.said`).
+    said: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def whole(
         self, segments: Iterable[AtomicSegment] | None = None
@@ -106,6 +110,9 @@ def slice_file(
         if isinstance(found, NoPlan):
             raise DemoFileError(f"{path}: {scene.task_name} has no plan: {found.message}")
         result.plan = found
+        prefetch = getattr(segmenter, "prefetch", None)  # a VLM's asks about every demo at once
+        if prefetch is not None:
+            prefetch(demos, scene, found)
         for demo in demos:
             result.demos += 1
             result.frames += demo.T
@@ -147,4 +154,5 @@ def slice_file(
                         bounds=(bound.min_frames, bound.max_frames),
                     )
                 )
+    result.said = dict(getattr(segmenter, "said", {}))
     return result

@@ -1,6 +1,7 @@
 """Google's Gemini API through the ``google-genai`` SDK (or a proxy of it at ``base_url``):
 images as inline data parts, a system turn as ``system_instruction``, the schema as
-``response_json_schema``; the SDK's own retries off (it retries nothing without retry options)."""
+``response_json_schema`` in the subset Gemini reads (`gemini_schema`); the SDK's own retries off
+(it retries nothing without retry options)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,31 @@ from aas_plan.vlm.retries import Failure, retry_after
 
 #: The API version: the one Google AI Studio's structured outputs (``responseJsonSchema``) are on.
 API_VERSION = "v1beta"
+
+
+def gemini_schema(schema: Any) -> Any:
+    """``schema`` in the part of JSON Schema Gemini's ``response_json_schema`` documents: no
+    ``$schema`` (the endpoint refuses it), ``const`` as a one-value ``enum`` (a fixed list as
+    one ``enum`` per place, its length pinned), no ``items: false`` where the length is pinned.
+    The same replies are allowed; the strict parser still judges them."""
+    if isinstance(schema, list):
+        return [gemini_schema(x) for x in schema]
+    if not isinstance(schema, dict):
+        return schema
+    out: dict[str, Any] = {}
+    for key, value in schema.items():
+        if key == "$schema":
+            continue
+        if key == "const" and isinstance(value, list):
+            out.update(type="array", prefixItems=[{"enum": [x]} for x in value])
+            out.update(minItems=len(value), maxItems=len(value))
+        elif key == "const":
+            out["enum"] = [value]
+        elif key == "items" and value is False and "maxItems" in schema and "prefixItems" in schema:
+            continue
+        else:
+            out[key] = gemini_schema(value)
+    return out
 
 
 class GeminiClient(VLMClient):
@@ -60,7 +86,7 @@ class GeminiClient(VLMClient):
         config = types.GenerateContentConfig(system_instruction=system)
         if schema is not None:
             config.response_mime_type = "application/json"
-            config.response_json_schema = schema
+            config.response_json_schema = gemini_schema(schema)
         done = self._sdk.models.generate_content(model=self.model, contents=turns, config=config)
         usage = done.usage_metadata
         return done.text or "", {

@@ -1,14 +1,23 @@
 """``vlm+state``: the VLM's cut checked by the simulator. Each boundary the VLM put between step k
-and step k + 1 moves to where the replayed states put it, within ``window`` frames: the state
-segmenter's boundary (`aas_plan.sim.state_segmenter.StateSegmenter`: step k's termination β,
-the arm's motion and the plan's order, all frames at once) where it cut the demo in the same
-order; else the frame nearest the VLM's where step k's effects (β, the hand let go for a step
-that lets go: `step_cues`) turn true. A boundary with neither within the window stays where the
-VLM put it. Both are recorded (`Moved`)."""
+and step k + 1 moves, within ``window`` frames, to where the demo shows one step handing over to
+the next. In order, the first cue found there decides:
+
+1. ``rest``: the arm comes to rest with step k done and then moves off: the end of a run of
+   frames whose commanded translation rests (below `REST` of the demo's brisk one), where step
+   k's effects (β, the hand let go for a step that lets go: `step_cues`) held as the arm came to
+   rest and still hold, with step k + 1's preconditions, on the frame it moves off. A rest
+   during which the effects come about (fingers closing, a release) belongs to the step. Where
+   several rests qualify, the one the next motion leaves most decisively;
+2. ``effects``: the frame nearest the VLM's where step k's effects turn true;
+3. ``motion``: the end of a rest as in 1, whatever the facts (a demo whose step never shows done);
+4. ``vlm``: none of these: the VLM's boundary stays.
+
+Both are recorded (`Moved`). The state segmenter's whole-demo cut is not consulted: with the
+VLM's boundary known to a window, the local cues place it better (docs/vlm.md has the figures)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -21,20 +30,35 @@ from aas_plan.segments.contract import Rejection
 from aas_plan.segments.model import Segmentation
 from aas_plan.sim.demos import Demo
 from aas_plan.sim.replay import Replay
-from aas_plan.sim.state_segmenter import StateSegmenter, StepCues, step_cues
+from aas_plan.sim.state_segmenter import StepCues, step_cues
 
 #: How far (frames) from the VLM's boundary the states are searched.
 WINDOW = 20
+#: A commanded translation rests below this share of the demo's brisk one (its 95th percentile).
+REST = 0.15
+#: The translation part of an action: an OSC controller's first three components (LIBERO's and
+#: robosuite's demos command the end effector so).
+TRANSLATION = slice(0, 3)
 
 
 @dataclass(frozen=True)
 class Moved:
     """One boundary: after step ``step``, the next segment began at ``vlm`` and begins at ``state``
-    (the same where the states showed nothing within the window)."""
+    (the same where the states showed nothing within the window); ``cue``: what placed it
+    (``rest``, ``effects``, ``motion`` or ``vlm``, as the module lists them)."""
 
     step: int
     vlm: int
     state: int
+    cue: str = "vlm"
+
+
+def command_sizes(actions: np.ndarray) -> np.ndarray:
+    """Each action's commanded translation, as a share of the demo's brisk one (95th percentile)."""
+    size = np.linalg.norm(np.asarray(actions, dtype=float)[:, TRANSLATION], axis=1)
+    brisk = float(np.percentile(size, 95)) if size.size else 0.0
+    out: np.ndarray = size / brisk if brisk > 0 else np.zeros_like(size)
+    return out
 
 
 def _first_hold(beta: np.ndarray, frames: np.ndarray, low: int, high: int, at: int) -> int | None:
@@ -43,6 +67,58 @@ def _first_hold(beta: np.ndarray, frames: np.ndarray, low: int, high: int, at: i
     inside = np.flatnonzero((frames >= low) & (frames <= high))
     onsets = [int(frames[i]) for i in inside if beta[i] and (i == inside[0] or not beta[i - 1])]
     return min(onsets, key=lambda f: (abs(f - at), f)) if onsets else None
+
+
+@dataclass(frozen=True)
+class _Rests:
+    """Where a demo's commanded translation rests, and how decisively each rest is left."""
+
+    size: np.ndarray  # (T - 1,) each action's translation, as a share of the brisk one
+    rest: np.ndarray  # (T - 1,) bool
+
+    def ends(self, low: int, high: int) -> list[tuple[int, int, float]]:
+        """Each rest that ends in [low, high]: (its first frame, the frame the arm moves off, how
+        much the next three commands exceed those of the rest)."""
+        out = []
+        n = len(self.rest)
+        for c in range(max(low, 1), min(high, n - 1) + 1):
+            if not self.rest[c - 1] or self.rest[c]:
+                continue
+            first = c - 1
+            while first > 0 and self.rest[first - 1]:
+                first -= 1
+            onset = float(self.size[c : c + 3].mean() - self.size[first:c].mean())
+            out.append((first, c, onset))
+        return out
+
+
+def _rest_end(rests: _Rests, cues: StepCues, k: int, low: int, high: int, need_facts: bool) -> int | None:
+    """Cue 1 (``need_facts``) or 3 of the module: the frame in [low, high] where the arm moves off
+    after a rest, left most decisively (the earlier of equals)."""
+
+    def at(table: np.ndarray, frame: int) -> bool:
+        return bool(table[max(int(np.searchsorted(cues.frames, frame, side="right")) - 1, 0)])
+
+    found = []
+    for first, c, onset in rests.ends(low, high):
+        done = at(cues.beta[k], first) or at(cues.beta[k], max(first - 1, 0))  # done as it came to rest
+        if need_facts and not (done and at(cues.beta[k], c) and at(cues.pre[k + 1], c)):
+            continue
+        found.append((onset, -c))
+    return -max(found)[1] if found else None
+
+
+def _place(rests: _Rests, cues: StepCues, k: int, low: int, high: int, at: int) -> tuple[int, str]:
+    """Where the boundary after step ``k`` goes within [low, high], and the cue that put it there
+    (the first of the module's list that finds one; the VLM's ``at`` where none does)."""
+    found = _rest_end(rests, cues, k, low, high, need_facts=True)
+    if found is not None:
+        return found, "rest"
+    found = _first_hold(cues.beta[k], cues.frames, low, high, at)
+    if found is not None:
+        return found, "effects"
+    found = _rest_end(rests, cues, k, low, high, need_facts=False)
+    return (found, "motion") if found is not None else (at, "vlm")
 
 
 def refine_by_states(
@@ -54,26 +130,23 @@ def refine_by_states(
     window: int = WINDOW,
     replay: Replay | None = None,
     cues: StepCues | None = None,
-    state: Segmentation | None = None,
     domain: Domain = LIBERO_DOMAIN,
 ) -> tuple[Segmentation, tuple[Moved, ...]]:
-    """``cut`` (in the plan's order) with each boundary moved as the module says, and each move;
-    ``state``: the state segmenter's segmentation of the demo, where it accepted one."""
+    """``cut`` (in the plan's order) with each boundary moved as the module says, and each move."""
     cues = cues or step_cues(demo, scene, plan, replay=replay, domain=domain)
+    actions = np.asarray(demo.dataset("actions")) if demo.has("actions") else np.zeros((0, 3))
+    size = command_sizes(actions) if actions.ndim == 2 and actions.shape[1] >= 3 else np.zeros(0)
+    rests = _Rests(size, size <= REST)
     segs = list(cut.segments)
     starts = [s.start for s in segs]
-    same = state is not None and state.labels == cut.labels
     moved = []
     for k in range(len(segs) - 1):
         at = starts[k + 1]
         low = max(starts[k] + 1, at - window)
         high = min(demo.T - 1, at + window, segs[k + 1].end)
-        found = state.segments[k + 1].start if same and state is not None else None
-        if found is None or not low <= found <= high:
-            found = _first_hold(cues.beta[k], cues.frames, low, high, at)
-        new = at if found is None else found
+        new, cue = _place(rests, cues, k, low, high, at)
         starts[k + 1] = new
-        moved.append(Moved(k, at, new))
+        moved.append(Moved(k, at, new, cue))
     ends = [*(s - 1 for s in starts[1:]), demo.T - 1]
     refined = [
         s.model_copy(update={"start": a, "end": b}) for s, a, b in zip(segs, starts, ends, strict=True)
@@ -87,7 +160,6 @@ class VLMThenStates:
     its boundaries moved to the states' (`refine_by_states`); the VLM's rejection where it fails."""
 
     vlm: Any  # a VLMSegmenter
-    states: StateSegmenter = field(default_factory=StateSegmenter)
     window: int = WINDOW
 
     @property
@@ -107,13 +179,4 @@ class VLMThenStates:
         self, cut: Segmentation, demo: Demo, scene: Scene, plan: Plan
     ) -> tuple[Segmentation, tuple[Moved, ...]]:
         """A VLM's cut of ``demo`` moved to the states' (`refine_by_states`), and each move."""
-        state = self.states.segment(demo, scene, plan)
-        return refine_by_states(
-            cut,
-            demo,
-            scene,
-            plan,
-            window=self.window,
-            state=state if isinstance(state, Segmentation) else None,
-            domain=self.vlm.domain,
-        )
+        return refine_by_states(cut, demo, scene, plan, window=self.window, domain=self.vlm.domain)
