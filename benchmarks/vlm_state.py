@@ -9,8 +9,9 @@ with each demo.
 DEMOS are demo files or folders of them; each argument is reported as one set (named LABEL). Per set: the
 boundaries tried, how many end within ``--tolerance`` frames of the truth, how many the simulated
 VLM already had so, which cue placed them (``rest``, ``effects``, ``motion``, ``vlm``), and for
-reference how many of the state segmenter's own boundaries are within the tolerance. Demos whose
-truth lists failed attempts or another order than the plan's are skipped, and counted. Prints JSON.
+reference how many of the state segmenter's own boundaries are within the tolerance. A truth's
+failed attempts are merged into their retries (`Segmentation.counted`); demos whose steps then
+differ from the plan's, or come in another order, are skipped, and counted. Prints JSON.
 """
 
 from __future__ import annotations
@@ -71,7 +72,8 @@ def measure(label: str, path: Path, args: argparse.Namespace) -> dict[str, Any]:
             scene = demos.scene()
             found = plan(scene)
             for demo in demos:
-                truth = Segmentation.from_data(demo.attrs["segmentation"], str(file))
+                # failed attempts merged into their retries: the steps that count
+                truth = Segmentation.from_data(demo.attrs["segmentation"], str(file)).counted()
                 if truth.order is not None or truth.labels != [(s.op, s.args) for s in found.steps]:
                     skipped += 1
                     continue

@@ -78,8 +78,8 @@ def test_a_dropped_object_is_picked_again_and_kept_as_what_happened(
 ) -> None:
     """The bowl is knocked out of the hand on its way to the plate (put back where it lay, in the
     live sim): the place does not reach β, the rollout plans again from what it observes (pick,
-    place) and goes on. The ground truth keeps all four options; the three that reached β verify,
-    the failed place does not (rightly), and the goal holds at the end."""
+    place) and goes on. The ground truth keeps all four options, the failed place marked a failed
+    attempt: it verifies as one, the three that reached β verify, and the goal holds at the end."""
     import mujoco
     import numpy as np
 
@@ -124,8 +124,13 @@ def test_a_dropped_object_is_picked_again_and_kept_as_what_happened(
         assert [f"{s.op}({', '.join(s.args)})" for s in truth.segments] == [r["step"] for r in runs]
         checked = verify(demo, truth, _scene(task))
         for run, seg in zip(runs, checked.segments, strict=True):
-            assert seg.passed == run["terminated"], checked.table()
-        assert all(g.passed for g in checked.goal)
+            assert (seg.attempt is None) == run["terminated"], checked.table()
+            assert seg.passed, checked.table()  # the failed place failed, as marked
+        assert checked.passed and all(g.passed for g in checked.goal)
+        unmarked = truth.model_copy(
+            update={"segments": tuple(s.model_copy(update={"failed": None}) for s in truth.segments)}
+        )
+        assert not verify(demo, unmarked, _scene(task)).passed  # the attempt, unmarked, fails
 
 
 @pytest.mark.libero

@@ -65,22 +65,45 @@ def recorded_task(demo_file: DemoFile) -> str | None:
         return None
 
 
+def _stored(demos: Any, only: str | None, source: str) -> list[Any]:
+    """The ground truth stored with each demo (``aas-plan generate``'s ``segmentation``
+    attribute), or with ``only``; a SegmentationError where a demo has none."""
+    from aas_plan.segments import Segmentation, SegmentationError
+
+    out = []
+    for demo_id in [only] if only else demos.demo_ids:
+        if demo_id not in demos.demo_ids:
+            raise SegmentationError(f"{source}: no demo {demo_id!r} (it has {', '.join(demos.demo_ids)})")
+        raw = demos[demo_id].attrs.get("segmentation")
+        if raw is None:
+            raise SegmentationError(
+                f"{source}: {demo_id} stores no ground-truth segmentation; give one with --segments SEG.json"
+            )
+        out.append(Segmentation.from_data(raw, f"{source}: {demo_id}: its stored segmentation"))
+    return out
+
+
 def cmd_verify(args: argparse.Namespace) -> int:
-    """``aas-plan verify DEMO.hdf5 --segments SEG.json``: pre/postconditions on replayed states,
-    for each segmentation in the file (one or a list, as ``segment --json`` writes)."""
+    """``aas-plan verify DEMO.hdf5 [--segments SEG.json]``: pre/postconditions on replayed
+    states, for each segmentation in the file (one or a list, as ``segment --json`` writes), or
+    by default for the ground truth stored with each demo."""
     from aas_plan.segments import load_segmentations
     from aas_plan.sim import DemoFile
     from aas_plan.sim.verify import verify
 
-    with about(args.segments):
-        segmentations = load_segmentations(args.segments)
-    if args.demo:
-        segmentations = [s for s in segmentations if s.demo == args.demo] or segmentations[:1]
+    segmentations = []
+    if args.segments:
+        with about(args.segments):
+            segmentations = load_segmentations(args.segments)
+        if args.demo:
+            segmentations = [s for s in segmentations if s.demo == args.demo] or segmentations[:1]
     reports = []
     with DemoFile(args.demo_file, args.assets) as demos:
         scene = demo_scene(args.demo_file, args.bddl, demos)
         if scene is None:
             return EXIT_BAD_INPUT
+        if not args.segments:
+            segmentations = _stored(demos, args.demo, args.demo_file)
         for segmentation in segmentations:
             demo_id = args.demo or segmentation.demo
             if demo_id not in demos.demo_ids:
@@ -89,7 +112,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
                     f" (it has {', '.join(demos.demo_ids)})"
                 )
                 return EXIT_BAD_INPUT
-            with about(args.segments):
+            with about(args.segments or args.demo_file):
                 reports.append(verify(demos[demo_id], segmentation, scene))
     if args.json:  # a list, as segment --json writes
         print(json.dumps([json.loads(r.to_json()) for r in reports], indent=2))
@@ -230,7 +253,9 @@ def register(sub: Any) -> None:
     )
     p.add_argument("demo_file", metavar="DEMO.hdf5")
     p.add_argument(
-        "--segments", metavar="SEG.json", required=True, help="one segmentation or a list (segment --json)"
+        "--segments",
+        metavar="SEG.json",
+        help="one segmentation or a list (segment --json); default: the ground truth stored with each demo",
     )
     p.add_argument("--demo", help="only this demo group (default: each segmentation's own demo id)")
     p.set_defaults(run=cmd_verify)

@@ -8,17 +8,18 @@ import hashlib
 import json
 import os
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
+import h5py
 import numpy as np
 
 from aas_plan.bddl.model import Scene
 from aas_plan.bddl.parser import load_bddl
 from aas_plan.errors import NoPlanError
 from aas_plan.libero_paths import libero_root
-from aas_plan.options.execute import MAX_RECOVERIES, Episode, execute
+from aas_plan.options.execute import MAX_RECOVERIES, Episode, OptionRun, execute
 from aas_plan.options.world import World
 from aas_plan.planning.planners import plan as make_plan
 from aas_plan.planning.result import NoPlan, Plan
@@ -26,10 +27,12 @@ from aas_plan.provenance import write_provenance
 from aas_plan.schema.domain import Domain
 from aas_plan.schema.libero_domain import LIBERO_DOMAIN
 from aas_plan.segments.model import Segment, Segmentation
-from aas_plan.sim.demos import FAILURES_SUFFIX, DemoRecord, write_demo_file
+from aas_plan.sim.demos import FAILURES_SUFFIX, Demo, DemoRecord, write_demo_file, write_demo_group
 from aas_plan.sim.libero_env import libero_env
 from aas_plan.sim.mj import free_joints, warning_counts
 from aas_plan.sim.proprio import proprio, with_proprio
+from aas_plan.sim.replay import Replay
+from aas_plan.sim.verify import VerificationReport, verify
 
 #: LIBERO's objects drop after a reset (~7 cm on the kitchen tables, ~35 cm on the living room's
 #: low table): before recording, step at least this many times (a falling object moves at
@@ -60,6 +63,9 @@ class Rollout:
     #: MuJoCo's warnings raised while the rollout ran (``mjWARN_CONTACTFULL``: how often): a
     #: rollout simulated under any is no success, whatever LIBERO's check says.
     warnings: dict[str, int] = field(default_factory=dict)
+    #: Where LIBERO judged the task done but the ground truth did not verify on the states
+    #: (`verify_record`): what failed. Such a rollout is no success.
+    unverified: str = ""
 
     @property
     def reason(self) -> str:
@@ -68,6 +74,8 @@ class Rollout:
         and nothing left to do), or that LIBERO's check failed."""
         if self.success:
             return ""
+        if self.unverified:
+            return f"LIBERO judged it done, but its ground truth does not verify: {self.unverified}"
         runs = self.episode.options
         if not (self.episode.stopped or self.error) and runs and not runs[-1].terminated:
             return f"{runs[-1].step}: {runs[-1].reason}"
@@ -78,17 +86,51 @@ class Rollout:
 
     def segmentation(self, demo_id: str) -> Segmentation | None:
         """The ground truth: every option that ran, in order, over its frames (the last one also
-        holds the final frame); None when execution stopped before its plan's end."""
+        holds the final frame), one that did not reach its termination marked a failed attempt
+        with why (`Segment.failed`); None when execution stopped before its plan's end."""
         if not self.episode.completed:
             return None
         T = len(self.episode.states)
         runs = self.episode.options
         ends = [r.end for r in runs[:-1]] + [T - 1]
         segments = [
-            Segment(op=r.step.op, args=r.step.args, start=r.start, end=end)
+            Segment(op=r.step.op, args=r.step.args, start=r.start, end=end, failed=_failed(r))
             for r, end in zip(runs, ends, strict=True)
         ]
         return Segmentation(demo=demo_id, T=T, segments=tuple(segments))
+
+
+def _failed(run: OptionRun) -> str | None:
+    """A failed attempt's mark (why it failed), or None for an option that reached β."""
+    return None if run.terminated else run.reason or "termination not reached"
+
+
+def verify_record(
+    record: DemoRecord,
+    truth: Segmentation,
+    scene: Scene,
+    domain: Domain = LIBERO_DOMAIN,
+    replay: Replay | None = None,
+) -> VerificationReport:
+    """`verify` of ``truth`` on ``record``'s states as a demo file holds them (written to an
+    HDF5 file in memory, no images): a rollout is a success only where this passes. ``replay``:
+    on the model that ran them (compiled from the record's XML when None)."""
+    with h5py.File(f"{truth.demo}.hdf5", "w", driver="core", backing_store=False) as file:
+        group = file.create_group("data").create_group(truth.demo)
+        write_demo_group(group, replace(record, obs={}))
+        return verify(Demo(group, f"<rollout {truth.demo}>"), truth, scene, replay=replay, domain=domain)
+
+
+def unverified(report: VerificationReport) -> str:
+    """What fails in a verification report, in a line: each failing segment's atoms, the goal's."""
+    parts = []
+    for seg in report.segments:
+        if not seg.passed:
+            atoms = [c.atom for c in (*seg.pre, *seg.post) if not c.passed]
+            what = "not a failed attempt" if seg.attempt is not None else ", ".join(atoms)
+            parts.append(f"[{seg.index}] {seg.step}: {what}")
+    parts += [f"goal {g.atom}" for g in report.goal if not g.passed]
+    return "; ".join(parts)
 
 
 def init_states(bddl: str | os.PathLike[str]) -> np.ndarray | None:
@@ -241,7 +283,15 @@ def _rollout(
     # on the live model, compiled from ``xml`` (or, after a later reset, moved as it records):
     # the same poses as the file's model gives, without compiling it again
     low = proprio(env.sim.model._model, np.asarray(episode.states))
-    return Rollout(index, label, success, episode, xml, record.obs, low_dim=low, warnings=raised)
+    roll = Rollout(index, label, success, episode, xml, record.obs, low_dim=low, warnings=raised)
+    truth = roll.segmentation("demo_0") if success else None
+    if truth is not None:  # a success only where its ground truth verifies on its states
+        written = DemoRecord(np.asarray(episode.states), np.asarray(episode.actions), xml)
+        # on the live model: compiled from ``xml`` (`_restart_from`), as a replay of the file is
+        check = verify_record(written, truth, scene, domain, Replay(env.sim.model._model, scene))
+        if not check.passed:
+            roll = replace(roll, success=False, unverified=unverified(check))
+    return roll
 
 
 @dataclass(frozen=True)

@@ -127,8 +127,12 @@ class PairMetrics:
     mae_dur: float
 
 
-def compare(pred: Segmentation, gold: Segmentation) -> PairMetrics:
-    """Every per-demo metric of ``pred`` against ``gold``."""
+def compare(pred: Segmentation, gold: Segmentation, attempts: bool = False) -> PairMetrics:
+    """Every per-demo metric of ``pred`` against ``gold``: the segments that count of each
+    (`Segmentation.counted`: failed attempts merged into what follows them), or with
+    ``attempts`` every segment, failed attempts as steps of their own."""
+    if not attempts:
+        pred, gold = pred.counted(), gold.counted()
     p, g = pred.labels, gold.labels
     mae = boundary_mae(pred.segments, gold.segments)
     return PairMetrics(

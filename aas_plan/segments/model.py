@@ -43,6 +43,17 @@ class Segment(BaseModel):
     start: int = Field(ge=0)
     end: int = Field(ge=0)
     confidence: float = Field(default=1.0, ge=0.0, le=1.0)
+    #: A failed attempt at the step, and why (the literals that did not hold): kept, as humans
+    #: and recovering options retry; `verify` checks it failed and does not count it. Left out of
+    #: JSON when None.
+    failed: str | None = None
+
+    @model_serializer(mode="wrap")
+    def _without_default_failed(self, handler: SerializerFunctionWrapHandler) -> Any:
+        data = handler(self)
+        if self.failed is None and isinstance(data, dict):
+            data.pop("failed", None)
+        return data
 
     @model_validator(mode="after")
     def _ordered(self) -> Segment:
@@ -111,6 +122,30 @@ class Segmentation(BaseModel):
     def labels(self) -> list[Label]:
         """The labels of the segments, in order."""
         return [s.label for s in self.segments]
+
+    @property
+    def attempts(self) -> list[int]:
+        """The indices of the segments marked as failed attempts (`Segment.failed`)."""
+        return [i for i, s in enumerate(self.segments) if s.failed is not None]
+
+    def counted(self) -> Segmentation:
+        """The segments that count: each failed attempt's frames given to the segment after it
+        (the retry, or whatever the demo did next; a trailing one to the segment before), so
+        every frame stays covered. Itself where there are none; ``order`` is dropped otherwise
+        (it numbered the attempts too)."""
+        if not self.attempts:
+            return self
+        kept: list[Segment] = []
+        start = 0
+        for seg in self.segments:
+            if seg.failed is not None:
+                continue
+            kept.append(seg.model_copy(update={"start": start}))
+            start = seg.end + 1
+        if not kept:
+            raise SegmentationError(f"{self.demo}: every segment is a failed attempt; none counts")
+        kept[-1] = kept[-1].model_copy(update={"end": self.T - 1})
+        return Segmentation(demo=self.demo, T=self.T, segments=tuple(kept))
 
     # -- JSON ------------------------------------------------------------------------------
 

@@ -143,7 +143,7 @@ def carried(truth: Segmentation, index: np.ndarray, T: int, demo: str) -> Segmen
     starts = [int(index[s.start]) for s in truth.segments]
     ends = [*(s - 1 for s in starts[1:]), T - 1]
     segments = tuple(
-        Segment(op=s.op, args=s.args, start=a, end=b, confidence=s.confidence)
+        Segment(op=s.op, args=s.args, start=a, end=b, confidence=s.confidence, failed=s.failed)
         for s, a, b in zip(truth.segments, starts, ends, strict=True)
     )
     return Segmentation(demo=demo, T=T, segments=segments, order=truth.order)

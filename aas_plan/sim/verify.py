@@ -8,7 +8,11 @@ fail at frame 0, they are read at the first frame where they all hold, provided 
 touched nothing until then — nothing the demonstrator did made them hold; the report says which
 frame (`SegmentCheck.pre_frame`). A step's effects are read at its segment's last frame, or,
 where they fail there, at the frame the next segment begins on: the state segmenter cuts where a
-step's effects first hold, and that frame opens the next segment (`SegmentCheck.post_frame`)."""
+step's effects first hold, and that frame opens the next segment (`SegmentCheck.post_frame`).
+
+A segment marked as a failed attempt (`Segment.failed`: a retry follows it, as humans and the
+recovering options do) passes where its preconditions held and its effects did not all come
+about, as marked; it does not count toward the demo's verdict beyond that."""
 
 from __future__ import annotations
 
@@ -61,10 +65,15 @@ class SegmentCheck:
     post: tuple[AtomCheck, ...]
     pre_frame: int | None = None
     post_frame: int | None = None
+    #: Why the segmentation marks this segment a failed attempt (`Segment.failed`), or None.
+    attempt: str | None = None
 
     @property
     def passed(self) -> bool:
-        """Every precondition and effect holds where it should."""
+        """Every precondition and effect holds where it should; for a failed attempt, its
+        preconditions held and some effect did not come about, as its mark says."""
+        if self.attempt is not None:
+            return all(c.passed for c in self.pre) and not all(c.passed for c in self.post)
         return all(c.passed for c in (*self.pre, *self.post))
 
 
@@ -87,7 +96,7 @@ class VerificationReport:
             {
                 "demo": self.demo,
                 "passed": self.passed,
-                "segments": [{**asdict(s), "passed": s.passed} for s in self.segments],
+                "segments": [{**_without_none_attempt(asdict(s)), "passed": s.passed} for s in self.segments],
                 "goal": [asdict(g) for g in self.goal],
             },
             indent=2,
@@ -97,7 +106,14 @@ class VerificationReport:
         """A readable table: one block per segment, failing atoms marked."""
         lines = [f"{self.demo}: {'PASS' if self.passed else 'FAIL'}"]
         for s in self.segments:
-            lines.append(f"  [{s.index}] {s.step} frames {s.start}-{s.end}: {'pass' if s.passed else 'FAIL'}")
+            verdict = "pass" if s.passed else "FAIL"
+            if s.attempt is not None:
+                verdict = (
+                    f"failed attempt, as marked ({s.attempt})"
+                    if s.passed
+                    else f"FAIL: marked a failed attempt ({s.attempt}), but it is not one"
+                )
+            lines.append(f"  [{s.index}] {s.step} frames {s.start}-{s.end}: {verdict}")
             pre_at = s.start if s.pre_frame is None else s.pre_frame
             post_at = s.end if s.post_frame is None else s.post_frame
             for when, checks, frame in (("pre ", s.pre, pre_at), ("post", s.post, post_at)):
@@ -110,6 +126,11 @@ class VerificationReport:
         lines.append(f"  goal at the last frame: {'holds' if goal_ok else 'FAILS'}")
         lines += [f"      {'  ' if g.passed else '✗ '}{g.atom}" for g in self.goal]
         return "\n".join(lines)
+
+
+def _without_none_attempt(data: dict[str, object]) -> dict[str, object]:
+    """A segment check's JSON, ``attempt`` left out where it is no failed attempt."""
+    return {k: v for k, v in data.items() if not (k == "attempt" and v is None)}
 
 
 def check_fits(
@@ -183,12 +204,14 @@ def verify(
         if seg.start == 0 and not all(c.passed for c in pre):
             pre_frame, pre = _settled(replay, demo, seg.end, read) or (None, pre)
         effects, post_frame = _checks(replay, demo, facts, post, binding, seg.end), None
-        if seg.end + 1 < demo.T and not all(c.passed for c in effects):
+        if seg.failed is None and seg.end + 1 < demo.T and not all(c.passed for c in effects):
             at_cut = _checks(replay, demo, facts, post, binding, seg.end + 1)
             if all(c.passed for c in at_cut):
                 effects, post_frame = at_cut, seg.end + 1
         step = f"{seg.op}({', '.join(seg.args)})"
-        checks.append(SegmentCheck(i, step, seg.start, seg.end, pre, effects, pre_frame, post_frame))
+        checks.append(
+            SegmentCheck(i, step, seg.start, seg.end, pre, effects, pre_frame, post_frame, attempt=seg.failed)
+        )
     replay.set_state(demo.states_at([demo.T - 1])[0])
     goal = tuple(AtomCheck(str(a), True, replay.holds(a.predicate, *a.args)) for a in scene.goal_atoms())
     return VerificationReport(demo.demo_id, tuple(checks), goal)
