@@ -51,6 +51,39 @@ def test_the_segments_that_count_take_the_failed_attempts_frames_and_metrics_rea
         Segmentation(demo="d", T=5, segments=(seg("pick", 0, 4, "no"),)).counted()
 
 
+def test_stage_iii_and_the_metrics_command_read_the_segments_that_count(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """`validate` accepts a truth whose failed attempt precedes its retry; `aas-plan metrics`
+    merges attempts by default and keeps them with --attempts."""
+    from aas_plan.segments import validate
+
+    def seg(op: str, start: int, end: int, failed: str | None = None) -> Segment:
+        return Segment(op=op, args=("bowl_1",), start=start, end=end, failed=failed)
+
+    truth = Segmentation(
+        demo="demo_0",
+        T=200,
+        segments=(seg("pick", 0, 59, "slip"), seg("pick", 60, 119), seg("place_on", 120, 199)),
+    )
+    labels = [("pick", ("bowl_1",)), ("place_on", ("bowl_1",))]
+    assert validate(truth, labels).accepted
+    assert not validate(
+        truth.model_copy(
+            update={"segments": tuple(s.model_copy(update={"failed": None}) for s in truth.segments)}
+        ),
+        labels,
+    ).accepted
+    pred = Segmentation(demo="demo_0", T=200, segments=(seg("pick", 0, 119), seg("place_on", 120, 199)))
+    (tmp_path / "gold.json").write_text(truth.model_dump_json())
+    (tmp_path / "pred.json").write_text(pred.model_dump_json())
+    argv = ["metrics", str(tmp_path / "pred.json"), str(tmp_path / "gold.json"), "--json"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["seq_acc"] == 1.0
+    assert main([*argv, "--attempts"]) == 0
+    assert json.loads(capsys.readouterr().out)["seq_acc"] == 0.0
+
+
 def _truth(path: Path, demo_id: str = "demo_0") -> Segmentation:
     with DemoFile(path) as demos:
         return Segmentation.from_data(demos[demo_id].attrs["segmentation"], str(path))

@@ -90,7 +90,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
 
     with about(args.pred):
         pairs = pair_by_demo(load_segmentations(args.pred), load_segmentations(args.gold))
-    per_pair = [compare(p, g) for p, g in pairs]
+    per_pair = [compare(p, g, attempts=args.attempts) for p, g in pairs]
     means = mean_metrics(per_pair)
     if args.json:
         print(json.dumps({**means, "pairs": len(per_pair)}, indent=2))
@@ -120,4 +120,9 @@ def register(sub: Any) -> None:
     )
     p.add_argument("pred", metavar="PRED.json")
     p.add_argument("gold", metavar="GOLD.json")
+    p.add_argument(
+        "--attempts",
+        action="store_true",
+        help="count failed attempts as steps of their own (default: merged into what follows them)",
+    )
     p.set_defaults(run=cmd_metrics)

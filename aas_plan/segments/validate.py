@@ -84,7 +84,9 @@ def validate(
     """Count (= K), Order (labels follow the plan in one of ``orders``, the orderings of its step
     indices it allows, `aas_plan.planning.orders`; only its own when None; times increase),
     Duration (each span within its class's bounds, task overrides first). Coverage and
-    contiguity hold by construction."""
+    contiguity hold by construction. The segments that count are checked: failed attempts
+    merged into what follows them (`Segmentation.counted`)."""
+    segmentation = segmentation.counted()
     durations = durations or DurationModel.from_schema()
     expected, disallowed = _expected(segmentation, _labels(plan), orders)
     segs = segmentation.segments
