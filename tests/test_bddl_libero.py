@@ -143,3 +143,23 @@ def test_lenient_load_warns_with_a_position(kitchen4: Path, libero_files: list[P
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         load_bddl(kitchen4)  # a clean file warns of nothing
+
+
+def test_libero_reads_every_rewritten_file_as_the_original(
+    libero_files: list[Path],
+    libero_parser: tuple[Callable[[str], dict[str, Any]], Callable[[str], dict[str, Any]]],
+    tmp_path: Path,
+) -> None:
+    """`bddl_text` of each shipped file, read by LIBERO's own parser, gives what the original
+    gives: several objects of one category stay on one line (LIBERO keeps only the last line of
+    a category named twice)."""
+    parse_problem, _ = libero_parser
+    mismatches = []
+    for i, path in enumerate(libero_files):
+        rewritten = tmp_path / f"{i}.bddl"
+        rewritten.write_text(bddl_text(_lenient(path)))
+        theirs, again = _libero_view(parse_problem(str(path))), _libero_view(parse_problem(str(rewritten)))
+        diff = sorted(k for k in theirs if theirs[k] != again[k])
+        if diff:
+            mismatches.append((path.name, diff))
+    assert not mismatches, mismatches[:10]

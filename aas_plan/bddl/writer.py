@@ -30,7 +30,12 @@ def _region_lines(region: Region) -> list[str]:
 
 
 def _typed_lines(table: dict[str, str]) -> list[str]:
-    return [f"    {name} - {category}" for name, category in table.items()]
+    """One line per category, its names together (``a_1 a_2 - a``): LIBERO's reader keeps, for a
+    category named on two lines, only the last line's names."""
+    names: dict[str, list[str]] = {}
+    for name, category in table.items():
+        names.setdefault(category, []).append(name)
+    return [f"    {' '.join(group)} - {category}" for category, group in names.items()]
 
 
 def bddl_text(scene: Scene) -> str:
