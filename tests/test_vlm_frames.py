@@ -180,8 +180,9 @@ def test_rests_are_runs_of_small_translation_commands_and_how_they_are_left() ->
     actions = np.array([moving] * 5 + [[0, 0, 0]] * 3 + [moving] * 4 + [[0.01, 0, 0]] + [[0.3, 0, 0]] * 4)
     size = command_sizes(np.hstack([actions, np.zeros((len(actions), 4))]))
     assert size.max() == pytest.approx(1.0) and size[5] == 0.0
-    rests = _Rests(size, size <= REST)
+    rests = _Rests(size)
+    assert list(rests.rest) == list(size <= REST)
     ends = rests.ends(0, len(actions) - 1)
     assert [(first, c) for first, c, _ in ends] == [(5, 8), (12, 13)]
     assert ends[0][2] > ends[1][2] > 0
-    assert _Rests(np.zeros(0), np.zeros(0, dtype=bool)).ends(0, 10) == []
+    assert _Rests(np.zeros(0)).ends(0, 10) == []

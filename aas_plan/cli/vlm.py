@@ -131,14 +131,19 @@ def record(args: argparse.Namespace, client: Any, per_demo: dict[str, Any]) -> N
         write_text_atomic(out.with_name(out.stem + ".vlm.json"), json.dumps(data, indent=2) + "\n")
 
 
+def _asking(asker: Any, segmenter: str, concurrency: int) -> Any:
+    """``asker`` (a `VLMSegmenter`) asking about many demos at once (`Asking`), its cut moved to
+    the states' for ``vlm+state``."""
+    from aas_plan.vlm.asking import Asking
+
+    return Asking(asker, then_states=segmenter == "vlm+state", concurrency=concurrency)
+
+
 def make_segmenter(durations: Any, settings: dict[str, Any]) -> Any:
     """A VLM segmenter from picklable settings, in a worker: what ``batch --segmenter vlm`` runs
     instead of the state segmenter (`Asking`: a file's demos asked at once, what each spent kept)."""
-    from aas_plan.vlm.asking import Asking
-
     asker = vlm_segmenter(durations, settings)
-    then_states = settings["segmenter"] == "vlm+state"
-    return Asking(asker, then_states=then_states, concurrency=settings["concurrency"])
+    return _asking(asker, settings["segmenter"], settings["concurrency"])
 
 
 def maker(args: argparse.Namespace) -> Any:
@@ -153,8 +158,6 @@ def run(
 ) -> dict[str, tuple[Any, dict[str, object]]]:
     """Each demo's VLM segmentation (``vlm+state``: moved to the states') and what it spent and
     said (`aas_plan.vlm.asking.Asking`: ``--vlm-concurrency`` requests at once)."""
-    from aas_plan.vlm.asking import Asking
-
-    asking = Asking(asker, then_states=args.segmenter == "vlm+state", concurrency=args.vlm_concurrency)
+    asking = _asking(asker, args.segmenter, args.vlm_concurrency)
     asking.prefetch([demos[i] for i in ids], scene, found)
     return {i: (asking.segment(demos[i], scene, found), asking.said[i]) for i in ids}

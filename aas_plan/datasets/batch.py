@@ -118,8 +118,8 @@ class BatchReport:
             rows.append((name, f"{done.written} new episodes, {done.episodes} in {done.root}{video}"))
         if self.mimicgen:
             rows.append(("mimicgen", f"{len(self.mimicgen)} source files"))
-        if self.tokens:
-            spent = self.tokens
+        spent = self.tokens
+        if spent:
             rows.append(
                 (
                     "vlm",
@@ -300,6 +300,7 @@ def run_batch(
             if written is not None:
                 report.mimicgen.append(written)
         report.format_seconds["mimicgen"] = time.perf_counter() - began
+    tokens = report.tokens
     record = dict(
         folder=os.fspath(folder),
         sources=[
@@ -313,7 +314,7 @@ def run_batch(
             }
             for r in report.results
         ],
-        **({"vlm_tokens": report.tokens} if report.tokens else {}),
+        **({"vlm_tokens": tokens} if tokens else {}),
         failed=report.failed,
         settings={
             "durations": report.durations,

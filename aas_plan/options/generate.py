@@ -282,11 +282,12 @@ def _rollout(
     success = bool(env.env._check_success()) and episode.completed and not raised
     # on the live model, compiled from ``xml`` (or, after a later reset, moved as it records):
     # the same poses as the file's model gives, without compiling it again
-    low = proprio(env.sim.model._model, np.asarray(episode.states))
+    states = np.asarray(episode.states)
+    low = proprio(env.sim.model._model, states)
     roll = Rollout(index, label, success, episode, xml, record.obs, low_dim=low, warnings=raised)
     truth = roll.segmentation("demo_0") if success else None
     if truth is not None:  # a success only where its ground truth verifies on its states
-        written = DemoRecord(np.asarray(episode.states), np.asarray(episode.actions), xml)
+        written = DemoRecord(states, np.asarray(episode.actions), xml)
         # on the live model: compiled from ``xml`` (`_restart_from`), as a replay of the file is
         check = verify_record(written, truth, scene, domain, Replay(env.sim.model._model, scene))
         if not check.passed:

@@ -33,6 +33,13 @@ class SegmentationError(AASError, ValueError):
     """A segmentation file or reply that does not hold a valid segmentation; names the field."""
 
 
+def _unless_none(data: Any, key: str, value: object) -> Any:
+    """Serialised ``data`` without ``key`` where its field is None (a default JSON leaves out)."""
+    if value is None and isinstance(data, dict):
+        data.pop(key, None)
+    return data
+
+
 class Segment(BaseModel):
     """One plan step realised over frames ``start … end`` (inclusive), with a confidence."""
 
@@ -50,10 +57,7 @@ class Segment(BaseModel):
 
     @model_serializer(mode="wrap")
     def _without_default_failed(self, handler: SerializerFunctionWrapHandler) -> Any:
-        data = handler(self)
-        if self.failed is None and isinstance(data, dict):
-            data.pop("failed", None)
-        return data
+        return _unless_none(handler(self), "failed", self.failed)
 
     @model_validator(mode="after")
     def _ordered(self) -> Segment:
@@ -90,10 +94,7 @@ class Segmentation(BaseModel):
 
     @model_serializer(mode="wrap")
     def _without_default_order(self, handler: SerializerFunctionWrapHandler) -> Any:
-        data = handler(self)
-        if self.order is None and isinstance(data, dict):
-            data.pop("order", None)
-        return data
+        return _unless_none(handler(self), "order", self.order)
 
     @model_validator(mode="after")
     def _partition(self) -> Segmentation:

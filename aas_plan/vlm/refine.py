@@ -73,19 +73,25 @@ def _first_hold(beta: np.ndarray, frames: np.ndarray, low: int, high: int, at: i
 class _Rests:
     """Where a demo's commanded translation rests, and how decisively each rest is left."""
 
-    size: np.ndarray  # (T - 1,) each action's translation, as a share of the brisk one
-    rest: np.ndarray  # (T - 1,) bool
+    size: np.ndarray  # each action's translation, as a share of the brisk one (`command_sizes`)
+
+    @property
+    def rest(self) -> np.ndarray:
+        """Per action, whether its commanded translation rests (at most `REST`)."""
+        out: np.ndarray = self.size <= REST
+        return out
 
     def ends(self, low: int, high: int) -> list[tuple[int, int, float]]:
         """Each rest that ends in [low, high]: (its first frame, the frame the arm moves off, how
         much the next three commands exceed those of the rest)."""
         out = []
-        n = len(self.rest)
+        rest = self.rest
+        n = len(rest)
         for c in range(max(low, 1), min(high, n - 1) + 1):
-            if not self.rest[c - 1] or self.rest[c]:
+            if not rest[c - 1] or rest[c]:
                 continue
             first = c - 1
-            while first > 0 and self.rest[first - 1]:
+            while first > 0 and rest[first - 1]:
                 first -= 1
             onset = float(self.size[c : c + 3].mean() - self.size[first:c].mean())
             out.append((first, c, onset))
@@ -136,7 +142,7 @@ def refine_by_states(
     cues = cues or step_cues(demo, scene, plan, replay=replay, domain=domain)
     actions = np.asarray(demo.dataset("actions")) if demo.has("actions") else np.zeros((0, 3))
     size = command_sizes(actions) if actions.ndim == 2 and actions.shape[1] >= 3 else np.zeros(0)
-    rests = _Rests(size, size <= REST)
+    rests = _Rests(size)
     segs = list(cut.segments)
     starts = [s.start for s in segs]
     moved = []
