@@ -514,3 +514,51 @@ def test_a_book_goes_into_a_narrow_compartment_only_turned_to_it(
     assert found, "no spot of the compartment holds the book"
     assert all(abs(p.turn) > 0.2 for p in found[:5])  # the best ones turn the book to the compartment
     assert roll.success, roll.reason
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_pan_goes_onto_the_shelf_held_by_its_handle(libero_task: Callable[[str, str], Path]) -> None:
+    """The two-layer shelf's layer is 13.5 cm high and opens sideways: the pan fits only with its
+    handle out of the front, the hand outside on the handle. The handle stands off the table, so
+    its pinch is seated up onto it (the height map alone put the fingers under it, and the pick
+    took the rim instead); the pan comes in from the side high enough for its sag, where the arm
+    is not at full stretch. LIBERO's own check; this failed on every init state before."""
+    from aas_plan.options.generate import rollouts
+
+    task = libero_task("libero_90", "KITCHEN_SCENE9_put_the_frying_pan_on_the_cabinet_shelf")
+    pan = "chefmate_8_frypan_1"
+    held: list[float] = []
+
+    def look(w: Any, frame: int) -> None:
+        if not held and w.holds(("grasped", pan)):
+            held.append(float(np.linalg.norm(w.arm.pos[:2] - w.data.xpos[w.body(pan)][:2])))
+
+    roll = next(rollouts(task, 1, seed=1, disturb=look))
+    assert held and held[0] > 0.15  # on the handle, well out from the pan's centre (its bowl: 10 cm)
+    assert roll.success, roll.reason
+
+
+@pytest.mark.libero
+@pytest.mark.slow
+def test_a_book_goes_into_the_shelf_standing_held_level(libero_task: Callable[[str, str], Path]) -> None:
+    """A standing book 12.3 cm tall goes into a shelf's layer 13.5 cm high: held from above it
+    would go in only part way (the hand outside) and tip over. So the pick takes it level from
+    the side along its own axis, the carry turns it in joint space (asked at once, OSC ran the
+    wrist into its limit), and it comes in along the shelf's one open side, trimmed for OSC's
+    sag, the hand trailing it under the roof. LIBERO's own check; this failed on every init
+    state before."""
+    from aas_plan.options.generate import rollouts
+    from aas_plan.options.placing import is_level
+
+    task = libero_task("libero_90", "STUDY_SCENE4_pick_up_the_book_on_the_right_and_place_it_on_the_cabinet")
+    book = "yellow_book_1"
+    level: list[bool] = []
+
+    def look(w: Any, frame: int) -> None:
+        if not level and w.holds(("grasped", book)):
+            level.append(is_level(w.arm.mat))
+
+    roll = next(rollouts(task, 1, seed=2, disturb=look))
+    assert level == [True]  # held by a level hand
+    assert roll.success, roll.reason

@@ -136,3 +136,22 @@ def test_a_carried_body_counts_as_the_robots(probe: Probe) -> None:
     finally:
         probe.release()
     assert not probe.touches(q, 0.04)
+
+
+def test_a_carried_body_alone_is_checked_where_it_would_hang(probe: Probe) -> None:
+    """Without inverse kinematics: the crate, carried 11 cm along the grip frame's x and 7 cm
+    down, meets the wall where the grip site stands just short of it, and nothing in open space;
+    the arm itself (wherever it is) is never counted."""
+    crate = probe.model.body("crate").id
+    probe.hold(crate, np.array([-0.11, 0.0, 0.07]), np.eye(3))
+    try:
+        frame = top_down(YAW)  # its x axis points back at the base: the crate hangs toward the wall
+        at_wall = probe.held_touches(np.array([0.34, 0.0, 0.34]), frame)
+        assert {_name(probe, t.robot_geom) for t in at_wall} == {"crate"}
+        assert {_name(probe, t.other_geom) for t in at_wall} == {"wall"}
+        assert not probe.held_touches(np.array([0.0, 0.3, 0.5]), frame)
+        near = probe.held_touches(np.array([0.30, 0.0, 0.34]), frame, clearance=0.05)
+        assert near and all(0 < t.distance < 0.05 for t in near)  # a near miss within the clearance
+    finally:
+        probe.release()
+    assert not probe.held_touches(np.array([0.34, 0.0, 0.34]), top_down(YAW))  # nothing carried

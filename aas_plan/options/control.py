@@ -150,11 +150,20 @@ class Arm:
         grip: float,
         max_step: float = STEP_FREE,
         max_turn: float = MAX_TURN,
+        level_first: bool = False,
     ) -> Action:
-        """One OSC_POSE action toward ``target`` (grip-site position) pointing down at ``yaw``."""
+        """One OSC_POSE action toward ``target`` (grip-site position) pointing down at ``yaw``.
+        With ``level_first``, a step cut to ``max_step`` keeps its vertical part whole and cuts
+        the horizontal (OSC holds a loaded hand up only by what is asked of it vertically: cut
+        with the rest, a held thing moving sideways sags by a centimetre)."""
         delta = GAIN * (np.asarray(target, dtype=float) - self.pos)
         norm = np.linalg.norm(delta)
-        if norm > max_step:
+        if norm > max_step and level_first:
+            up = float(np.clip(delta[2], -max_step, max_step))
+            side = float(np.linalg.norm(delta[:2]))
+            room = float(np.sqrt(max_step**2 - up**2))
+            delta = np.array([*(delta[:2] * (min(1.0, room / side) if side > 0 else 0.0)), up])
+        elif norm > max_step:
             delta *= max_step / norm
         turn = ROT_GAIN * rotation_error(as_matrix(yaw), self.mat)
         angle = np.linalg.norm(turn)
@@ -198,9 +207,11 @@ def move(
     max_step: float = STEP_FREE,
     max_steps: int = 60,
     settle: bool = False,
+    level_first: bool = False,
 ) -> Iterator[Action]:
     """Actions until the grip site is within ``tol`` of ``target`` at ``yaw`` (and, with
-    ``settle``, has come to rest), it stalls against something, or ``max_steps`` pass."""
+    ``settle``, has come to rest), it stalls against something, or ``max_steps`` pass
+    (``level_first``: see `Arm.action`)."""
     trail: list[np.ndarray] = []
     angles: list[float] = []
     unstretched = 0
@@ -224,7 +235,7 @@ def move(
             return  # stalled: blocked by contact (or at a pose it cannot reach)
         trail.append(pos)
         angles.append(angle)
-        yield arm.action(target, yaw, grip, max_step)
+        yield arm.action(target, yaw, grip, max_step, level_first=level_first)
 
 
 def unstretch(arm: Arm, grip: float) -> Iterator[Action]:

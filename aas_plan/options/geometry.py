@@ -170,9 +170,21 @@ def headroom(
 ) -> np.ndarray:
     """How far (m) one can rise straight up from each world point before meeting something (a
     shelf's or the microwave's roof); inf where nothing is above."""
+    return free_run(model, data, points, np.array([0.0, 0.0, 1.0]), ignore)
+
+
+def free_run(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    points: np.ndarray,
+    direction: np.ndarray,
+    ignore: Collection[int],
+) -> np.ndarray:
+    """How far (m) one can go from each world point along ``direction`` (unit) before meeting
+    something; inf where nothing is met."""
     with rays(model, ignore):
         starts = np.asarray(points, dtype=float).reshape(-1, 3)
-        dist, _ = _cast(model, data, starts, np.array([0.0, 0.0, 1.0]))
+        dist, _ = _cast(model, data, starts, np.asarray(direction, dtype=float))
     out: np.ndarray = np.where(dist >= 0, dist, np.inf)
     return out
 

@@ -6,8 +6,10 @@ close."""
 from __future__ import annotations
 
 import logging
-from collections.abc import Generator, Sequence
+from collections.abc import Collection, Generator, Sequence
+from dataclasses import replace
 
+import mujoco
 import numpy as np
 
 from aas_plan.errors import OptionError
@@ -28,8 +30,12 @@ from aas_plan.options.control import (
 )
 from aas_plan.options.geometry import (
     CLEARANCE,
+    DEPTH_CAP,
+    DEPTH_SCORE,
+    FINGER_WIDTH,
     HAND_ABOVE_SITE,
     MAP_CELL,
+    MIN_DEPTH,
     RAY_TOP,
     Grasp,
     bite,
@@ -59,6 +65,7 @@ PASS_OVER = 0.02  # the hand's underside passes this far over the highest thing 
 NARROW = 0.039  # an opening (m, from the centre) below this is set before the descent (fully open: 0.04)
 STOPPED_ABOVE = 0.012  # the fingers were stopped on the way down when they end this far above the grasp (m)
 CLOSE_STEPS = 8  # steps the pose is held while the fingers close
+SEAT_STEP = 0.002  # a pinch whose pads meet air is raised along its approach in steps this long (m)
 
 
 #: How a pinch may lean off the vertical when straight down is blocked (a bowl by a cabinet):
@@ -97,30 +104,61 @@ def reachable(w: World, grasp: Grasp, frame: np.ndarray, top: float) -> bool:
     )
 
 
+def seated(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    geoms: np.ndarray,
+    grasp: Grasp,
+    frame: np.ndarray,
+    ignore: Collection[int] = (),
+) -> Grasp | None:
+    """``grasp`` in ``frame``, or raised back along its approach in ``SEAT_STEP`` steps (its
+    depth and score less by as much) to where the fingers first close on the object (`bite`):
+    a height map sees only tops, and under a thin part standing off the object (a pan's raised
+    handle) is air. A grasp so raised holds a thin part: the fingers must close on it across the
+    middle half of their pads' width too (not just past its end). None where no height down to
+    ``MIN_DEPTH`` bites (``ignore``: bodies the rays pass through, the robot's)."""
+    approach, across = frame[:, 2], frame[:, 1] * FINGER_WIDTH / 2
+
+    def bites(pos: np.ndarray) -> bool:
+        return bite(model, data, geoms, pos, frame, grasp.half_open, ignore) >= MIN_BITE
+
+    if bites(grasp.pos):
+        return grasp
+    for up in np.arange(SEAT_STEP, grasp.depth - MIN_DEPTH, SEAT_STEP):
+        pos = grasp.pos - approach * up
+        if all(bites(pos + k * across) for k in (0, -1, 1)):
+            depth = grasp.depth - up
+            lost = DEPTH_SCORE * (min(grasp.depth, DEPTH_CAP) - min(depth, DEPTH_CAP))
+            return replace(grasp, pos=pos, depth=float(depth), score=grasp.score - lost)
+    return None
+
+
 def _choose(
     w: World, geoms: np.ndarray, found: list[Grasp], yaws: list[float], top: float
 ) -> tuple[Grasp, np.ndarray]:
-    """The best grasp whose fingers close on the object (`bite`) and that the model admits
-    straight down; else, leaning, the best that it admits so; else the best by the height map."""
+    """The best grasp whose fingers close on the object (`seated`, re-ranked by its score once
+    seated) and that the model admits straight down; else, leaning, the best that it admits so;
+    else the best by the height map."""
     upright = [top_down(y) for y in yaws]
-
-    def bites(i: int, frame: np.ndarray) -> bool:
-        g = found[i]
-        return bite(w.model, w.data, geoms, g.pos, frame, g.half_open, w.arm.bodies) >= MIN_BITE
-
-    biting = [i for i in range(len(found)) if bites(i, upright[i])][:CHECKED]
+    seats = [(i, seated(w.model, w.data, geoms, g, upright[i], w.arm.bodies)) for i, g in enumerate(found)]
+    biting = [(i, g) for i, g in seats if g is not None]
+    biting.sort(key=lambda t: -t[1].score)  # stable: ties keep the height map's order
+    biting = biting[:CHECKED]
     if not biting:  # nothing bites by the rays (a thin part between them): the height map's best
-        biting = list(range(min(CHECKED, len(found))))
-    for i in biting:
-        if reachable(w, found[i], upright[i], top):
-            return found[i], upright[i]
+        biting = [(i, found[i]) for i in range(min(CHECKED, len(found)))]
+    for i, g in biting:
+        if reachable(w, g, upright[i], top):
+            return g, upright[i]
     for tilt in TILTS:
-        for i in biting[:TILT_CHECKED]:
+        for i, _ in biting[:TILT_CHECKED]:
             frame = upright[i] @ tilt
-            if bites(i, frame) and reachable(w, found[i], frame, top):
-                return found[i], frame
+            leaning = seated(w.model, w.data, geoms, found[i], frame, w.arm.bodies)
+            if leaning is not None and reachable(w, leaning, frame, top):
+                return leaning, frame
     log.debug("no grasp of %d checked is clear by the model: taking the best as it is", len(biting))
-    return found[biting[0]], upright[biting[0]]
+    i, g = biting[0]
+    return g, upright[i]
 
 
 def pinch(

@@ -12,6 +12,8 @@ where the hand clears the rim.
 
 from __future__ import annotations
 
+import itertools
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -27,6 +29,7 @@ from aas_plan.options.geometry import (
     HAND_HALF_WIDTH,
     HeightMap,
     floor_map,
+    free_run,
     headroom,
     height_map,
     rect_max,
@@ -35,6 +38,8 @@ from aas_plan.options.world import World
 from aas_plan.sim.frames import ON_Z_ABOVE
 
 DROP = 0.012  # release a carried object this far above its support
+#: under a roof, at most half what the object leaves of the room to it, and at least this (m)
+MIN_DROP = 0.003
 TURNS = np.arange(-12, 13) * np.pi / 12  # wrist turns tried (rad about the vertical)
 TURN_COST = 0.01  # score per radian of wrist turn (a turn is taken only where it helps)
 GRID = 5  # spots per side of a region's box
@@ -49,6 +54,10 @@ ROOFED = 0.1  # a region is under a roof where more of its box than this lies un
 COVERED = 0.01  # a cell is under a roof where seen from above it is this much (m) over its floor
 COVER_COST = 0.05  # score per share of the object's outline under a roof (in along the side)
 LIFTS = (0.0, 0.03, 0.06)  # a side way in runs this far (m) above the release, then down (a lip)
+#: A held thing may sag this far (rad) in the fingers as it is carried in from the side: its far
+#: side then drops by its reach from the grip site times this, and the way in runs high enough
+#: (the least of ``LIFTS`` that does) for that to clear the support (a pan held by its handle).
+SAG = 0.07
 BAND = 0.01  # an object's outline is taken in bands this high (m) to see what each comes down on
 TIPPED = 0.002  # a part above the foot landing this much (m) before the foot tilts the object
 NUDGE = 0.02  # a held object that turned in the fingers is shifted at most this far (m) to fit
@@ -67,6 +76,8 @@ SPREAD_COST = 0.3  # score per metre off the region's centre (crowded: taken off
 ROOF_CELL = 0.01  # cell size (m) of the map a roof over a region is looked for on
 RAY_LIFT = 0.002  # rays up to a roof start this far above the floor (m), added back to the headroom
 WAY_OUT_STEP = 0.01  # a way out from under a roof is tried in steps this far (m)
+LEVEL = 0.3  # a hand whose approach leans less than this (its z component) off the table plane is level
+SIDE_REACH = 0.65  # a way in from the side runs within this far (m, horizontally) of the arm base if it can
 
 
 @dataclass(frozen=True)
@@ -93,11 +104,15 @@ class Placement:
     edge: bool = False
     lean: np.ndarray = field(default_factory=lambda: np.zeros(3))
     path: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    frame: np.ndarray | None = None  # a level hand's frame at release (None: pointing down)
 
     @property
     def orientation(self) -> Orientation:
         """The grip site's orientation at release: pointing down at ``yaw``, turned by ``lean``
-        (in the hand's frame) where that brings a held thing that hangs tilted upright."""
+        (in the hand's frame) where that brings a held thing that hangs tilted upright; a level
+        hand's ``frame``."""
+        if self.frame is not None:
+            return self.frame
         return self.yaw if not self.lean.any() else top_down(self.yaw) @ rotation(self.lean)
 
     def way_in(self, travel: float) -> list[np.ndarray]:
@@ -277,10 +292,11 @@ def candidates(
     """Every spot × wrist turn where the object would rest inside the target by LIBERO's test,
     lowest support first, a spot where it would rest tilted last (among equals the centre, or,
     when the object takes more than half the region, an end of it nearest where it comes from:
-    room is left for another). Under a roof, ways in from the side at each of ``LIFTS``. With
+    room is left for another). Under a roof, ways in from the side at each of ``LIFTS`` (`SAG`). With
     ``stop_at_upright``, only the first found where it would rest upright, if any (`stands_in`)."""
     arm, d = w.arm, w.data
-    grip, yaw = arm.pos, arm.yaw
+    grip, yaw, hand = arm.pos, arm.yaw, arm.mat
+    levelled = is_level(hand)  # a level hand comes in along its approach, trailing the object
     pts = w.points(obj)
     origin = np.array(d.xpos[w.body(obj)])
     foot = base(pts, origin)
@@ -296,6 +312,7 @@ def candidates(
     lean = np.zeros(3)
     if hidden is not None:  # the object may go in only as far as keeps the hand out
         where = np.concatenate([where, spots(w, target, obj, edges=True)[0]])
+    if hidden is not None and not levelled:
         # a thing hanging tilted (a mug from its handle) reaches in short: the hand leans to set it
         # upright, and it is judged as it will then hang
         lean = upright_lean(arm.mat, np.array(d.xmat[w.body(obj)]).reshape(3, 3)[:, 2])
@@ -306,6 +323,10 @@ def candidates(
             foot = base(pts, origin)
             hang = pts[:, 2].min() - grip[2]
             above_bottom = origin[2] - pts[:, 2].min()
+    drop = DROP
+    roof = None if hidden is None else under_roof(w, obj, target)
+    if roof is not None:  # a book standing nearly as tall as the shelf's layer may go in low (`_Fits`)
+        drop = float(np.clip((roof[0] - np.ptp(pts[:, 2])) / 2, MIN_DROP, DROP))
     offset = w.held_offset.get(obj, origin - grip)  # as the object lay when grasped
     size = np.ptp(pts[:, :2], axis=0)
     crowded = bool(np.any(size > (box[1] - box[0]) / 2))
@@ -316,8 +337,10 @@ def candidates(
     first_side = [_sides(w, c)[0] for c in where] if hidden is not None else [None] * len(where)
     out = []
     w.replay.set_state(w.state())
-    for turn in _turns(w):
+    for turn in _turns(w) if not levelled else level_turns(w, obj, target, hand):
         rot = _rot_z(float(turn))
+        frame = axis_rotation(np.array([0.0, 0.0, 1.0]), float(turn)) @ hand if levelled else None
+        along = None if frame is None else np.array([*frame[:2, 2], 0.0]) / np.linalg.norm(frame[:2, 2])
         turned = (foot[0] @ rot.T, foot[1])
         support = support_under(hmap, turned, where)
         floor = hmap if inner is None else inner
@@ -326,7 +349,7 @@ def candidates(
         tilts = tipped(floor, turned, where, below, flat)
         shade = np.zeros(len(where)) if hidden is None else roofed_share(hidden, turned[0], where)
         grip_xys = where - rot @ offset[:2]  # where the grip site comes to over each spot
-        if hidden is not None:  # under a roof a hand over something higher than its underside cannot go
+        if hidden is not None and not levelled:  # under a roof a hand pointing down over something higher
             _, hand_top = rect_max(hmap, yaw + float(turn), HAND_HALF_LENGTH, HAND_HALF_WIDTH)
             blocked = hand_top(grip_xys) > below + DROP - hang + HAND_ABOVE_SITE
         else:
@@ -343,7 +366,7 @@ def candidates(
             score += COVER_COST * share  # in from the side only where straight down will not do
             release = np.array([*grip_xys[k], rest_z + DROP - hang])
             # covered: in along the first side for now (every side and lift for the first few, below)
-            side = first_side[k] if covered else None
+            side = (first_side[k] if along is None else along) if covered else None
             place = Placement(
                 c,
                 float(turn),
@@ -355,6 +378,7 @@ def candidates(
                 tilted=bool(tilt),
                 edge=k >= plain,
                 lean=lean,
+                frame=frame,
             )
             if stop_at_upright and not place.tilted:
                 return [place]
@@ -365,17 +389,70 @@ def candidates(
     # the first spots and turns under the roof, each by every side and lift, starting as far back
     # along its side as takes it out from under the roof (the same for each lift)
     most = room(w, obj, target)
-    kept = _firsts(out)
+    sag = float(np.linalg.norm(pts[:, :2] - grip[:2], axis=1).max()) * SAG - drop
+    lifts = sorted(LIFTS, key=lambda lift: (lift < sag, lift))  # the least that clears the sag first
+    fits = _Fits(w, obj, DROP - drop)
+    kept = _firsts(out, fits)
     ways: list[Placement] = []
     for p in out:
+        if p.side is not None and fits.failed(p):
+            continue
+        p = fits.variant(p)  # let go lower where only that fits
         if p.side is None or _key(p) not in kept:
             ways.append(replace(p, out=most) if p.side is not None else p)
             continue
         outline = foot[0] @ _rot_z(p.turn).T
-        for side in _sides(w, p.spot):
+        for side in _sides(w, p.spot) if p.frame is None else [p.side]:
             back = way_out(hidden, outline, replace(p, side=side), most)
-            ways.extend(replace(p, side=side, lift=lift, out=back) for lift in LIFTS)
+            ways.extend(replace(p, side=side, lift=lift, out=back) for lift in lifts)
+    if out and not ways:
+        raise OptionError(f"{obj}, as it is held, meets the roof or a wall of {target} wherever it is let go")
+    # of the ways in from the side, those the arm runs near its full stretch last (OSC tracks a
+    # sideways run there poorly); those straight down keep their places
+    slots = [i for i, p in enumerate(ways) if p.side is not None]
+    sides = sorted((ways[i] for i in slots), key=lambda p: (p.edge, stretched(w, p)))
+    for i, p in zip(slots, sides, strict=True):
+        ways[i] = p
     return ways
+
+
+def is_level(hand: np.ndarray) -> bool:
+    """Whether a grip site's frame is a level hand's (a side pinch's, `control.level`)."""
+    return abs(float(hand[2, 2])) < LEVEL
+
+
+def level_turns(w: World, obj: str, target: str, hand: np.ndarray) -> np.ndarray:
+    """Turns about the vertical that point a level hand's approach along each open way into a
+    region's box (`open_sides`): it can only come in behind what it holds."""
+    now = float(np.arctan2(hand[1, 2], hand[0, 2]))
+    heads = [float(np.arctan2(v[1], v[0])) for v in open_sides(w, obj, target)]
+    return np.array([(h - now + np.pi) % (2 * np.pi) - np.pi for h in heads])
+
+
+def open_sides(w: World, obj: str, target: str) -> list[np.ndarray]:
+    """Of the ways into a region (`_sides` at its box's centre), those it is open along: rays
+    back out from its centre line at the box's middle height (at the centre and a third of the
+    way to either side) meet nothing within `room` (a shelf's layer is walled but at its front).
+    All of them where none is open."""
+    site = w.site(target)
+    centre = np.array(w.data.site_xpos[site])
+    _, box = spots(w, target, obj)
+    half = float(np.ptp(box, axis=0).min()) / 3
+    ignore = w.arm.bodies | w.bodies(obj)
+    most = room(w, obj, target)
+    sides = _sides(w, centre[:2])
+    found = []
+    for side in sides:
+        across = np.array([-side[1], side[0], 0.0]) * half
+        starts = np.array([centre - across, centre, centre + across])
+        if np.all(free_run(w.model, w.data, starts, -side, ignore) > most):
+            found.append(side)
+    return found or sides
+
+
+def stretched(w: World, p: Placement) -> bool:
+    """Whether a way in runs further than ``SIDE_REACH`` from the arm's base anywhere."""
+    return max(w.arm.reach(point) for point in p.way_in(0.0)) > SIDE_REACH
 
 
 def _roof(
@@ -443,12 +520,59 @@ def _key(p: Placement) -> tuple[bytes, float]:
     return p.spot.tobytes(), p.turn
 
 
-def _firsts(found: list[Placement]) -> set[tuple[bytes, float]]:
+class _Fits:
+    """Whether the held object alone, as it hangs now, is clear of everything at a candidate's
+    release pose (`Probe.held_touches`: no inverse kinematics), asked once per spot and turn: under
+    a roof, a spot where the object itself meets a wall or the roof is no candidate at all. Where
+    it does not fit at the usual release height, it is asked ``lower`` lower (a book standing
+    nearly as tall as a shelf's layer goes in low), the floor then met by no margin."""
+
+    def __init__(self, w: World, obj: str, lower: float) -> None:
+        self.w, self.obj, self.lower = w, obj, lower
+        self._seen: dict[tuple[bytes, float], Placement | None] = {}
+
+    def __call__(self, p: Placement) -> bool:
+        key = _key(p)
+        if key not in self._seen:
+            tries = [(p, CLEARANCE)]
+            if self.lower > 0:  # half what is left above the floor to spare, there
+                low = replace(p, grip=p.grip - np.array([0.0, 0.0, self.lower]))
+                tries.append((low, min(CLEARANCE, (DROP - self.lower) / 2)))
+            self._seen[key] = next((q for q, margin in tries if self._clear(q, margin)), None)
+        return self._seen[key] is not None
+
+    def _clear(self, p: Placement, margin: float) -> bool:
+        w = self.w
+        with w.holding(self.obj) as probe:
+            pose = (p.grip, as_matrix(p.orientation))
+            return not probe.held_touches(*pose, ignore=w.bodies(self.obj), clearance=margin)
+
+    def failed(self, p: Placement) -> bool:
+        """Whether ``p``'s spot and turn was asked and the object fits there at neither height."""
+        key = _key(p)
+        return key in self._seen and self._seen[key] is None
+
+    def variant(self, p: Placement) -> Placement:
+        """``p`` at the height where the object was found to fit (as it is, where not asked)."""
+        found = self._seen.get(_key(p))
+        return p if found is None else replace(p, grip=found.grip)
+
+
+def _firsts(
+    found: list[Placement], fits: Callable[[Placement], bool] | None = None
+) -> set[tuple[bytes, float]]:
     """The first ``CHECKED`` spots and turns of ``found``, in its order, and as many of those out
-    to a roofed region's edges."""
+    to a roofed region's edges (with ``fits``: of those going in from the side, those it admits,
+    asked in that order; straight down the model is asked with the hand, and the best gambled on)."""
     out: set[tuple[bytes, float]] = set()
     for edge in (False, True):
-        out |= set(list(dict.fromkeys(_key(p) for p in found if p.edge == edge))[:CHECKED])
+        firsts = dict.fromkeys(_key(p) for p in found if p.edge == edge)
+        if fits is None:
+            out |= set(list(firsts)[:CHECKED])
+            continue
+        reps = {_key(p): p for p in reversed(found) if p.edge == edge}
+        admitted = (k for k in firsts if reps[k].side is None or fits(reps[k]))
+        out |= set(itertools.islice(admitted, CHECKED))
     return out
 
 

@@ -6,7 +6,7 @@ in their own modules."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 
 import numpy as np
 
@@ -26,12 +26,16 @@ from aas_plan.options.control import (
     TOL_PRESS,
     TOL_TOUCH,
     Action,
+    Arm,
+    Orientation,
+    as_matrix,
     hold,
+    level,
     move,
     rise_to,
     top_down,
 )
-from aas_plan.options.geometry import CLEARANCE, height_map
+from aas_plan.options.geometry import CLEARANCE, HAND_HALF_LENGTH, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
 from aas_plan.options.placing import DROP
 from aas_plan.options.pushing import push
@@ -43,7 +47,7 @@ LIFT = 0.15  # lift a grasped object this much: above On's 10 cm hover window ov
 MAX_LIFT = 0.30  # and on, to this much, while it still counts as where it was
 ASTRAY = 1.2  # a joint this far (rad) from the reset posture sends the arm back toward it first
 FAR_REACH = 0.65  # carrying to a grip point this far (m, horizontally) from the base, come in slowly
-SIDE_STEP = 0.02  # requested step (m) moving a held thing in under a roof, and the hand back out
+SIDE_STEP = 0.03  # requested step (m) moving a held thing in under a roof, and the hand back out
 MISSED = 0.03  # the carry ended this far (m) from above the place: the arm cannot get there
 NUDGE_STEPS = 10  # frames the shift of a held object off a wall may take (pushing on, it drags)
 SHORT = 0.002  # a thing carried in under a roof this far (m) short of its spot is moved on in
@@ -60,6 +64,9 @@ CARRY_CLEARANCE = 0.03  # a held thing is carried this far (m) over whatever lie
 ABOVE_PLACE = 0.04  # and the grip site at least this far (m) above its release height
 FAR_SHORT = 0.06  # a far carry stops at most this far (m) short of above the place, then comes in
 COME_IN_STEP = 0.015  # requested step (m) coming in from there
+LEVEL_TURN = 0.6  # a level hand turned further than this (rad) about the vertical turns in joint space,
+TURN_RISES, TURN_LEG, TURN_STEPS = (0.1, 0.2), 0.7, 4  # this much (m) higher, this far (rad) and frames a leg
+MAX_TRIM = 0.015  # a way in under a roof is aimed at most this far (m) above where it is planned
 SPOT_MAP = 0.15  # before a release, heights are read this far (m) round the spot, each way
 
 
@@ -73,8 +80,8 @@ def pick(w: World, obj: str, place: str = "", *_: str) -> Iterator[Action]:
         # a posture far from the reset one (a failed reach for something that fell) can leave OSC
         # unable to come down again: back toward the reset posture first
         yield from move(arm, w.home, arm.yaw, OPEN, tol=TOL_BACK_HOME, max_steps=30)
-    if _must_lie(w, obj):
-        yield from _lay_down_pick(w, obj)
+    if _must_lie(w, obj) or _goes_in_level(w, obj):
+        yield from _side_pick(w, obj, turn_down=_must_lie(w, obj))
         return
     center = np.array(w.data.xipos[w.body(obj)])
     outward = _hand_stays_out(w, obj)
@@ -134,48 +141,91 @@ def _hand_stays_out(w: World, obj: str) -> bool:
     return share > MOSTLY_COVERED and room < float(np.ptp(w.points(obj)[:, 2])) + TOP_DOWN_STACK
 
 
-def _lay_down_pick(w: World, obj: str) -> Iterator[Action]:
-    """Take a standing thing with a level side pinch, lift it, then turn the hand down about its
-    closing axis: the thing lies under the hand, as the place to come wants it. Stopped on the
-    way in, the hand backs out level (the pick's β then fails, and recovery tries again)."""
+def _goes_in_level(w: World, obj: str) -> bool:
+    """Whether ``obj`` stands taller than it is wide and must go in under a low roof with the
+    hand outside (`_hand_stays_out`: a book into a shelf's layer nearly as high as it is): held
+    from above by its end it would go in only part way and tip over when let go, so a level hand
+    takes it from the side and carries it in standing, the hand trailing it under the roof."""
+    if not _hand_stays_out(w, obj):
+        return False
+    pts = w.points(obj)
+    return float(np.ptp(pts[:, 2])) > float(np.ptp(pts[:, :2], axis=0).max())
+
+
+def _side_pick(w: World, obj: str, turn_down: bool) -> Iterator[Action]:
+    """Take a standing thing with a level side pinch and lift it; with ``turn_down``, turning
+    the hand down about its closing axis on the way up: the thing lies under the hand, as the
+    place to come wants it (else it is carried standing, the hand level). Stopped on the way in,
+    the hand backs out level (the pick's β then fails, and recovery tries again)."""
     arm = w.arm
-    closed = yield from side_pinch(w, obj)
+    target = _next_place(w, obj)
+    # carried in level, it is taken approaching along the way in: the hand turns little on the way
+    heading = None if turn_down or target is None else placing.open_sides(w, obj, target)[0]
+    closed = yield from side_pinch(w, obj, heading)
     if not closed:
         back = arm.pos - arm.mat[:, 2] * side.BACK
         yield from move(arm, back, arm.mat, OPEN, tol=TOL_FREE)
         return
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
     lifted = arm.pos + np.array([0.0, 0.0, LIFT])
+    frame = level(float(np.arctan2(arm.mat[1, 2], arm.mat[0, 2])))  # the pinch's, squared up
+    if frame[:, 1] @ arm.mat[:, 1] < 0:  # taken turned half round (`SidePinch.turned`)
+        frame = frame @ side.HALF_TURN
     yield from move(arm, arm.pos + np.array([0.0, 0.0, side.CLEAR]), arm.mat, CLOSE, tol=TOL_HOVER)
-    # on up with the same closing axis, the approach turning from level to down
-    yield from move(arm, lifted, top_down(arm.yaw), CLOSE, tol=TOL_FREE)
+    # on up with the same closing axis, the approach turning from level to down (or staying level)
+    yield from move(arm, lifted, top_down(arm.yaw) if turn_down else frame, CLOSE, tol=TOL_FREE)
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
 
 
-def _place(w: World, obj: str, target: str) -> Iterator[Action]:
-    """Carry the held object above the best release pose (`placing.choose`), turning the wrist on
-    the way as it asks, lower it (under a roof: outside it, then in along the side), let go, rise."""
-    arm, m, d = w.arm, w.model, w.data
-    grip = arm.pos
-    pts = w.points(obj)
-    hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
-    _, box = placing.spots(w, target, obj)
-    radius = float(np.abs(pts[:, :2] - np.array(d.xpos[w.body(obj)][:2])).max())
-    ignore = arm.bodies | w.bodies(obj)
-    # carry high enough to clear whatever lies between here and anywhere on the target
-    corners = np.array([box[0], box[1], [box[0][0], box[1][1]], [box[1][0], box[0][1]]])
-    tops = [w.highest_between(grip[:2], c, radius, ignore, step=MAP_STEP) for c in corners]
-    clear = max((t for t in tops if t is not None), default=grip[2])
-    place = placing.choose(w, obj, target, max(grip[2], clear - hang + CARRY_CLEARANCE))
-    travel = max(grip[2], place.grip[2] + ABOVE_PLACE, clear - hang + CARRY_CLEARANCE)
-    if place.path:  # only what lies between here and the top of the way in matters
-        top = place.path[0][0]
-        between = w.highest_between(grip[:2], top[:2], radius, ignore, step=MAP_STEP)
-        travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + CARRY_CLEARANCE)
-    yaw = place.orientation
-    way = place.way_in(travel)
-    yield from rise_to(w.arm, travel, arm.yaw, CLOSE)
-    above = way[0]
+def _turning(w: World, obj: str, target: np.ndarray, frame: np.ndarray) -> Generator[Action, None, bool]:
+    """Toward ``target`` in ``frame`` (a level hand's) where that turns it further than
+    ``LEVEL_TURN`` about the vertical: up, through the grip poses of a straight joint-space
+    path between postures the probe solves there (`_turn_path`), to above ``target``. Asked to
+    turn a level hand so at once, OSC runs the wrist into its joint limits. Whether it turned
+    so (where the probe finds no such path clear, the carry goes on as asked)."""
+    arm = w.arm
+    now = arm.mat
+    turn = float(np.arctan2(frame[1, 2], frame[0, 2]) - np.arctan2(now[1, 2], now[0, 2]))
+    if abs((turn + np.pi) % (2 * np.pi) - np.pi) <= LEVEL_TURN:
+        return False
+    poses = _turn_path(w, obj, target, frame)
+    if poses is None:
+        return False
+    yield from move(arm, poses[0][0], now, CLOSE, tol=TOL_HOVER, max_steps=30)
+    for pos, leg in poses[1:]:
+        yield from move(arm, pos, leg, CLOSE, tol=TOL_HOVER, max_steps=TURN_STEPS)
+    return True
+
+
+def _turn_path(
+    w: World, obj: str, target: np.ndarray, frame: np.ndarray
+) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """Grip poses from straight above the hand to straight above ``target``, each of
+    ``TURN_RISES`` higher in turn, along a straight joint-space path between postures the probe
+    solves there, the end one from the reset posture (``TURN_LEG`` of the joint that turns most
+    per leg), the first on which the
+    robot and the held object are clear of everything at every leg; None where none is."""
+    arm = w.arm
+    for rise in TURN_RISES:
+        high = np.array([0.0, 0.0, rise])
+        # the end as OSC would come to it (its null space pulls toward the reset posture)
+        probe = w.probe_now()
+        end = probe.solve(target + high, frame, w.home_q, rest=w.home_q)
+        start = w.solve(arm.pos + high, arm.mat)
+        if start is None or end is None:
+            continue
+        legs = int(np.ceil(float(np.abs(end - start).max()) / TURN_LEG))
+        path = [start + (end - start) * k / legs for k in range(legs + 1)]
+        with w.holding(obj) as probe:
+            if not any(probe.touches(q, ignore=w.bodies(obj), clearance=CLEARANCE) for q in path):
+                return [probe.pose(q) for q in path]
+    return None
+
+
+def _above(w: World, above: np.ndarray, yaw: Orientation, target: str) -> Iterator[Action]:
+    """To ``above`` the place (near the arm's full stretch, short of it first, then slowly);
+    ValueError where the arm stops short of it: never set it down somewhere else."""
+    arm = w.arm
     if arm.reach(above) > FAR_REACH:
         # near the arm's full stretch an overshoot straightens the elbow, and OSC cannot pull back
         # out of that: stop short, then come in slowly
@@ -189,8 +239,50 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     else:
         yield from move(arm, above, yaw, CLOSE, tol=TOL_ALIGN, settle=True)
     short_by = float(np.linalg.norm(arm.pos - above))
-    if short_by > MISSED:  # never set it down somewhere else
+    if short_by > MISSED:
         raise OptionError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
+
+
+def _carried(arm: Arm) -> Orientation:
+    """The hand's frame to carry in: as it is where it is level, else pointing down at its yaw."""
+    return arm.mat if placing.is_level(arm.mat) else arm.yaw
+
+
+def _place(w: World, obj: str, target: str) -> Iterator[Action]:
+    """Carry the held object above the best release pose (`placing.choose`), turning the wrist on
+    the way as it asks, lower it (under a roof: outside it, then in along the side), let go, rise."""
+    arm, m, d = w.arm, w.model, w.data
+    grip = arm.pos
+    pts = w.points(obj)
+    hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
+    _, box = placing.spots(w, target, obj)
+    radius = float(np.abs(pts[:, :2] - np.array(d.xpos[w.body(obj)][:2])).max())
+    if placing.is_level(arm.mat):  # a level hand's bar reaches out sideways at the object's height
+        radius = max(radius, HAND_HALF_LENGTH)
+    ignore = arm.bodies | w.bodies(obj)
+    # carry high enough to clear whatever lies between here and anywhere on the target
+    corners = np.array([box[0], box[1], [box[0][0], box[1][1]], [box[1][0], box[0][1]]])
+    tops = [w.highest_between(grip[:2], c, radius, ignore, step=MAP_STEP) for c in corners]
+    clear = max((t for t in tops if t is not None), default=grip[2])
+    place = placing.choose(w, obj, target, max(grip[2], clear - hang + CARRY_CLEARANCE))
+    travel = max(grip[2], place.grip[2] + ABOVE_PLACE, clear - hang + CARRY_CLEARANCE)
+    # only what lies between here and the top of the way in matters: a searched way, or a level
+    # hand's way in from the side (its turn on the way rises on a path the probe checks)
+    if place.path or (place.side is not None and placing.is_level(arm.mat)):
+        top = place.path[0][0] if place.path else place.way_in(0.0)[1]
+        between = w.highest_between(grip[:2], top[:2], radius, ignore, step=MAP_STEP)
+        travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + CARRY_CLEARANCE)
+    yaw = place.orientation
+    way = place.way_in(travel)
+    yield from rise_to(w.arm, travel, _carried(arm), CLOSE)
+    above = way[0]
+    # a level hand turning a long way to a way in from the side turns in legs (OSC strays),
+    # straight to the start of the way in
+    turned = False
+    if placing.is_level(arm.mat) and place.side is not None and not place.path:
+        turned = yield from _turning(w, obj, way[1], as_matrix(yaw))
+    if not turned:
+        yield from _above(w, above, yaw, target)
     if place.path:  # a way in found by search: slowly along it, leaning as it does, and back out
         poses = place.poses(travel)
         yield from move(
@@ -210,8 +302,14 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
         return
     if place.side is not None:  # under a roof: down outside it, in along the side, down to the release
         yield from move(arm, way[1], yaw, CLOSE, tol=TOL_TOUCH, max_step=STEP_CAREFUL, settle=True)
+        # OSC holds a loaded hand a little low: the way in is aimed as far above as the hand
+        # settled below the start of it (under a roof millimetres count)
+        trim = np.array([0.0, 0.0, float(np.clip(way[1][2] - arm.pos[2], 0.0, MAX_TRIM))])
         for point in way[2:]:
-            yield from move(arm, point, yaw, CLOSE, tol=TOL_TOUCH, max_step=SIDE_STEP, max_steps=80)
+            in_ = point + trim
+            yield from move(
+                arm, in_, yaw, CLOSE, tol=TOL_TOUCH, max_step=SIDE_STEP, max_steps=80, level_first=True
+            )
         # a thing hanging upright from a handle comes in short of where it was planned: on in
         # after it (one that hangs tilted rights itself when let go, and its origin moves)
         short = float((place.spot - np.array(d.xpos[w.body(obj)][:2])) @ place.side[:2])

@@ -131,13 +131,18 @@ class Probe:
             d.qpos[self.finger_adr[1]] = -opening
         mujoco.mj_kinematics(m, d)
         if self._held is not None:
-            adr, _, pos, rot = self._held
-            frame = d.site_xmat[self.site].reshape(3, 3)
-            d.qpos[adr : adr + 3] = d.site_xpos[self.site] + frame @ pos
-            quat = np.zeros(4)
-            mujoco.mju_mat2Quat(quat, (frame @ rot).reshape(-1))
-            d.qpos[adr + 3 : adr + 7] = quat
+            self._carry(d.site_xpos[self.site], d.site_xmat[self.site].reshape(3, 3))
             mujoco.mj_kinematics(m, d)
+
+    def _carry(self, pos: np.ndarray, frame: np.ndarray) -> None:
+        """Put the carried body where it hangs with the grip site at ``pos``, ``frame``."""
+        assert self._held is not None
+        adr, _, rel_pos, rel_rot = self._held
+        d = self.data
+        d.qpos[adr : adr + 3] = pos + frame @ rel_pos
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, (frame @ rel_rot).reshape(-1))
+        d.qpos[adr + 3 : adr + 7] = quat
 
     def solve(
         self,
@@ -195,6 +200,31 @@ class Probe:
         with margins(m, np.flatnonzero(mine), clearance):
             self._place(q, opening)
             mujoco.mj_collision(m, d)
+        return self._contacts(mine, ignore, held, clearance)
+
+    def held_touches(
+        self, pos: np.ndarray, frame: np.ndarray, ignore: Collection[int] = (), clearance: float = 0.0
+    ) -> list[Touch]:
+        """What the carried body alone touches, within ``clearance``, where it hangs with the grip
+        site at ``pos``, ``frame``: no inverse kinematics, the arm left as it is and out of the
+        count (a place the object itself cannot go is ruled out before the arm is asked)."""
+        if self._held is None:
+            return []
+        m, d = self.model, self.data
+        held = np.zeros(m.ngeom, dtype=bool)
+        held[self._held[1]] = True
+        self._carry(pos, frame)
+        mujoco.mj_kinematics(m, d)
+        with margins(m, self._held[1], clearance):
+            mujoco.mj_collision(m, d)
+        return self._contacts(held, ignore, held, clearance)
+
+    def _contacts(
+        self, mine: np.ndarray, ignore: Collection[int], held: np.ndarray, clearance: float
+    ) -> list[Touch]:
+        """The contacts found between ``mine`` and anything but the robot, the carried body and
+        the bodies in ``ignore``, nearer than ``clearance``."""
+        m, d = self.model, self.data
         skip = np.isin(m.geom_bodyid, list(ignore)) | self.robot_geom | held
         out = []
         for i in range(d.ncon):

@@ -8,7 +8,7 @@ would close on it (rays across the pads) and the model lets the arm come in leve
 from __future__ import annotations
 
 from collections.abc import Generator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,7 +30,8 @@ from aas_plan.options.geometry import HALF_OPEN, HAND_ABOVE_SITE, bite, geom_poi
 from aas_plan.options.grasping import APPROACH, ARM_CLEARANCE, MIN_BITE
 from aas_plan.options.world import World
 
-DIRECTIONS = 16  # approach directions tried round the object, those away from the arm's base first
+DIRECTIONS = 16  # approach directions tried round the object (and its own axes), those ahead first
+ELONGATED = 2.0  # a section spread this many times more one way than across is a slab
 HEIGHTS = (0.55, 0.7, 0.4)  # grip heights tried, as a share of the object's height above its foot
 PADS = (-0.003, 0.003)  # where the pads must meet the object, back from the grip site (a thin handle)
 FRONT = 0.015  # the part the hand meets first: this deep (m) along its approach
@@ -41,11 +42,13 @@ CHECKED = 48  # candidates checked on the model, best first (each is a few IK so
 IN_STEP = 0.03  # requested step (m) coming in level to the grasp
 CLEAR = 0.04  # lift this much (m) before turning the hand down: a long thing swings through below
 REACHED = 0.012  # the hand stopped this far (m) short of the grasp: something is in the way
+DEEP = HAND_ABOVE_SITE - 0.006  # the grip site at most this far (m) past the front: the palm stays off
 PAD_BITE = 0.001  # taking the part the hand meets first, the pads start this far (m) inside its front
 PROBE_STEP = 0.02  # the way in is checked on the model in straight steps of at most this (m)
 # what lies on the way to the start is read this far (m) round it, on a height map this fine (m)
 OVER_MARGIN, OVER_MAP_STEP = 0.1, 0.008
 OVER_CLEARANCE = 0.1  # the hand goes over it this far (m) above
+HALF_TURN = np.diag([-1.0, -1.0, 1.0])  # a grip frame turned half round about its approach
 OPENING_SLACK = 0.001  # fingers opened less than full by more than this (m) are set before coming in
 
 
@@ -56,6 +59,12 @@ class SidePinch:
     pos: np.ndarray
     frame: np.ndarray
     half_open: float
+
+    @property
+    def turned(self) -> SidePinch:
+        """The same pinch, the hand turned half round about its approach (the fingers are alike,
+        and the arm reaches one of the two where it does not reach the other)."""
+        return replace(self, frame=self.frame @ HALF_TURN)
 
     @property
     def start(self) -> np.ndarray:
@@ -77,28 +86,62 @@ def _section(w: World, geoms: np.ndarray, z: float) -> np.ndarray:
     return np.concatenate(out) if out else geom_points(w.model, w.data, geoms)
 
 
-def candidates(w: World, obj: str) -> list[SidePinch]:
+def _across(
+    band: np.ndarray, along: np.ndarray, depth: float, closing: np.ndarray, approach: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The part of ``band`` the fingers close on with the grip site ``depth`` along the
+    approach (what lies within ``FRONT`` past it), and the grip site's xy across its middle."""
+    part = band[along < depth + FRONT]
+    across = (part[:, :2].min(0) + part[:, :2].max(0)) / 2 @ closing
+    return part, closing * across + approach * depth
+
+
+def _turns(band: np.ndarray, away: float, own: bool = True) -> np.ndarray:
+    """Approach directions (rad, from ``away``), nearest ``away`` first: ``DIRECTIONS`` round;
+    with ``own``, a section longer one way than the other (``ELONGATED``: a slab) along and
+    across its own axes first (its principal axes), which take it square to its faces."""
+    turns = np.arange(DIRECTIONS) * 2 * np.pi / DIRECTIONS
+    if not own:
+        return _nearest_first(turns)
+    flat = band[:, :2] - band[:, :2].mean(0)
+    _, spread, axes = np.linalg.svd(flat, full_matrices=False)
+    if len(spread) == 2 and spread[1] * ELONGATED < spread[0]:
+        own = np.array([float(np.arctan2(v[1], v[0])) + k * np.pi for v in axes for k in (0, 1)]) - away
+        return np.concatenate([_nearest_first(own), _nearest_first(turns)])
+    return _nearest_first(turns)
+
+
+def _nearest_first(turns: np.ndarray) -> np.ndarray:
+    wrapped = (turns + np.pi) % (2 * np.pi) - np.pi
+    out: np.ndarray = wrapped[np.argsort(np.abs(wrapped), kind="stable")]
+    return out
+
+
+def candidates(w: World, obj: str, heading: np.ndarray | None = None) -> list[SidePinch]:
     """Level pinches of ``obj`` whose fingers would close on it: approach directions nearest
-    pointing away from the arm's base first, at each of ``HEIGHTS``."""
+    pointing away from the arm's base first, at each of ``HEIGHTS``. With ``heading`` (the way
+    a level hand is to carry it in standing), nearest that, a slab along and across its own
+    axes first, and as deep as the palm lets the fingers in where the middle is out of reach."""
     pts, geoms = w.points(obj), w.geoms(obj)
     lo, hi = pts.min(0), pts.max(0)
-    away = float(np.arctan2(*((lo[:2] + hi[:2]) / 2 - w.arm.base_xy)[::-1]))
-    turns = np.arange(DIRECTIONS) * 2 * np.pi / DIRECTIONS
-    turns = turns[np.argsort(np.abs((turns + np.pi) % (2 * np.pi) - np.pi))]
+    ahead = (lo[:2] + hi[:2]) / 2 - w.arm.base_xy if heading is None else heading[:2]
+    away = float(np.arctan2(ahead[1], ahead[0]))
     out = []
     for share in HEIGHTS:
         z = lo[2] + share * (hi[2] - lo[2])
         band = _section(w, geoms, z)
         centre = (band.min(0) + band.max(0)) / 2
-        for turn in turns:
+        for turn in _turns(band, away, own=heading is not None):
             frame = level(away + float(turn))
             closing, approach = frame[:2, 0], frame[:2, 2]
             along = band[:, :2] @ approach
-            # across the middle of it, or across what the hand meets first (a handle)
-            near = band[along < along.min() + FRONT]
-            across_near = (near[:, :2].min(0) + near[:, :2].max(0)) / 2 @ closing
-            front_xy = closing * across_near + approach * (along.min() + PADS[1] + PAD_BITE)
-            for part, pos_xy in ((band, centre[:2]), (near, front_xy)):
+            # across the middle of it, as deep as the palm lets the fingers in (a slab too long
+            # to take by its middle), or across what the hand meets first (a handle)
+            parts = [(band, centre[:2])]
+            if heading is not None and float(centre[:2] @ approach) > along.min() + DEEP:
+                parts.append(_across(band, along, along.min() + DEEP, closing, approach))
+            parts.append(_across(band, along, along.min() + PADS[1] + PAD_BITE, closing, approach))
+            for part, pos_xy in parts:
                 half = float(np.ptp(part[:, :2] @ closing)) / 2 + MARGIN
                 if half > HALF_OPEN:
                     continue
@@ -125,16 +168,18 @@ def reachable(w: World, pinch: SidePinch, travel: float) -> bool:
     return found is not None
 
 
-def side_pinch(w: World, obj: str) -> Generator[Action, None, bool]:
+def side_pinch(w: World, obj: str, heading: np.ndarray | None = None) -> Generator[Action, None, bool]:
     """Over whatever lies on the way, turn the hand level above the start of the best side
-    pinch the model admits, come down to it, in to the object, and close. False when the hand
-    was stopped on the way in (the fingers did not close then); ValueError where the model
-    admits none."""
+    pinch the model admits (approaching nearest ``heading``, if given), come down to it, in to
+    the object, and close. False when the hand was stopped on the way in (the fingers did not
+    close then); ValueError where the model admits none."""
     arm = w.arm
     hi = float(w.points(obj)[:, 2].max())
     travel = hi + APPROACH + HAND_ABOVE_SITE
-    found = candidates(w, obj)
-    chosen = next((p for p in found[:CHECKED] if reachable(w, p, travel)), None)
+    found = candidates(w, obj, heading)
+    # carried level, each also with the hand turned half round (its reach there is narrow)
+    tries = (q for p in found[:CHECKED] for q in ((p, p.turned) if heading is not None else (p,)))
+    chosen = next((q for q in tries if reachable(w, q, travel)), None)
     if chosen is None:
         tried = min(len(found), CHECKED)
         raise OptionError(f"no side pinch of {obj} is clear by the model ({tried} of {len(found)} checked)")
