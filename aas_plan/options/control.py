@@ -62,6 +62,17 @@ def level(angle: float) -> np.ndarray:
     return np.array([[-s, 0.0, c], [c, 0.0, s], [0.0, 1.0, 0.0]])
 
 
+def heading(frame: np.ndarray) -> float:
+    """The angle (rad) of a grip frame's approach (z) axis in the table plane (a level hand's)."""
+    return float(np.arctan2(frame[1, 2], frame[0, 2]))
+
+
+def wrap(angle: np.ndarray) -> np.ndarray:
+    """Angles (rad) brought into [-π, π)."""
+    out: np.ndarray = (np.asarray(angle, dtype=float) + np.pi) % (2 * np.pi) - np.pi
+    return out
+
+
 Orientation = float | np.ndarray  # a yaw (pointing down) or a full rotation matrix
 
 

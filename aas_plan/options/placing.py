@@ -22,7 +22,7 @@ from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from aas_plan.errors import OptionError
 from aas_plan.options import ways
-from aas_plan.options.control import Orientation, as_matrix, axis_rotation, top_down
+from aas_plan.options.control import Orientation, as_matrix, axis_rotation, heading, top_down, wrap
 from aas_plan.options.geometry import (
     HAND_ABOVE_SITE,
     HAND_HALF_LENGTH,
@@ -424,9 +424,8 @@ def is_level(hand: np.ndarray) -> bool:
 def level_turns(w: World, obj: str, target: str, hand: np.ndarray) -> np.ndarray:
     """Turns about the vertical that point a level hand's approach along each open way into a
     region's box (`open_sides`): it can only come in behind what it holds."""
-    now = float(np.arctan2(hand[1, 2], hand[0, 2]))
-    heads = [float(np.arctan2(v[1], v[0])) for v in open_sides(w, obj, target)]
-    return np.array([(h - now + np.pi) % (2 * np.pi) - np.pi for h in heads])
+    heads = np.array([np.arctan2(v[1], v[0]) for v in open_sides(w, obj, target)])
+    return wrap(heads - heading(hand))
 
 
 def open_sides(w: World, obj: str, target: str) -> list[np.ndarray]:

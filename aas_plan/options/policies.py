@@ -26,14 +26,15 @@ from aas_plan.options.control import (
     TOL_PRESS,
     TOL_TOUCH,
     Action,
-    Arm,
     Orientation,
     as_matrix,
+    heading,
     hold,
     level,
     move,
     rise_to,
     top_down,
+    wrap,
 )
 from aas_plan.options.geometry import CLEARANCE, HAND_HALF_LENGTH, height_map
 from aas_plan.options.grasping import APPROACH, RETREAT, pinch
@@ -168,13 +169,18 @@ def _side_pick(w: World, obj: str, turn_down: bool) -> Iterator[Action]:
         return
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
     lifted = arm.pos + np.array([0.0, 0.0, LIFT])
-    frame = level(float(np.arctan2(arm.mat[1, 2], arm.mat[0, 2])))  # the pinch's, squared up
-    if frame[:, 1] @ arm.mat[:, 1] < 0:  # taken turned half round (`SidePinch.turned`)
-        frame = frame @ side.HALF_TURN
+    frame = _squared(arm.mat)  # as the pinch closed
     yield from move(arm, arm.pos + np.array([0.0, 0.0, side.CLEAR]), arm.mat, CLOSE, tol=TOL_HOVER)
     # on up with the same closing axis, the approach turning from level to down (or staying level)
     yield from move(arm, lifted, top_down(arm.yaw) if turn_down else frame, CLOSE, tol=TOL_FREE)
     w.held_offset[obj] = np.array(w.data.xpos[w.body(obj)]) - arm.pos
+
+
+def _squared(hand: np.ndarray) -> np.ndarray:
+    """The level frame nearest a level hand's: its approach kept, its closing axis level, taken
+    either way up (`SidePinch.turned`)."""
+    frame = level(heading(hand))
+    return frame if frame[:, 1] @ hand[:, 1] >= 0 else frame @ side.HALF_TURN
 
 
 def _turning(w: World, obj: str, target: np.ndarray, frame: np.ndarray) -> Generator[Action, None, bool]:
@@ -185,8 +191,7 @@ def _turning(w: World, obj: str, target: np.ndarray, frame: np.ndarray) -> Gener
     so (where the probe finds no such path clear, the carry goes on as asked)."""
     arm = w.arm
     now = arm.mat
-    turn = float(np.arctan2(frame[1, 2], frame[0, 2]) - np.arctan2(now[1, 2], now[0, 2]))
-    if abs((turn + np.pi) % (2 * np.pi) - np.pi) <= LEVEL_TURN:
+    if abs(float(wrap(np.array(heading(frame) - heading(now))))) <= LEVEL_TURN:
         return False
     poses = _turn_path(w, obj, target, frame)
     if poses is None:
@@ -203,15 +208,14 @@ def _turn_path(
     """Grip poses from straight above the hand to straight above ``target``, each of
     ``TURN_RISES`` higher in turn, along a straight joint-space path between postures the probe
     solves there, the end one from the reset posture (``TURN_LEG`` of the joint that turns most
-    per leg), the first on which the
-    robot and the held object are clear of everything at every leg; None where none is."""
+    per leg): the first on which the robot and the held object are clear of everything at every
+    leg; None where none is."""
     arm = w.arm
     for rise in TURN_RISES:
         high = np.array([0.0, 0.0, rise])
-        # the end as OSC would come to it (its null space pulls toward the reset posture)
-        probe = w.probe_now()
-        end = probe.solve(target + high, frame, w.home_q, rest=w.home_q)
         start = w.solve(arm.pos + high, arm.mat)
+        # the end as OSC would come to it (its null space pulls toward the reset posture)
+        end = w.probe_now().solve(target + high, frame, w.home_q, rest=w.home_q)
         if start is None or end is None:
             continue
         legs = int(np.ceil(float(np.abs(end - start).max()) / TURN_LEG))
@@ -243,11 +247,6 @@ def _above(w: World, above: np.ndarray, yaw: Orientation, target: str) -> Iterat
         raise OptionError(f"the arm cannot get above the place on {target} (stopped {short_by:.2f} m short)")
 
 
-def _carried(arm: Arm) -> Orientation:
-    """The hand's frame to carry in: as it is where it is level, else pointing down at its yaw."""
-    return arm.mat if placing.is_level(arm.mat) else arm.yaw
-
-
 def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     """Carry the held object above the best release pose (`placing.choose`), turning the wrist on
     the way as it asks, lower it (under a roof: outside it, then in along the side), let go, rise."""
@@ -257,7 +256,8 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     hang = pts[:, 2].min() - grip[2]  # how far the object hangs below the grip site
     _, box = placing.spots(w, target, obj)
     radius = float(np.abs(pts[:, :2] - np.array(d.xpos[w.body(obj)][:2])).max())
-    if placing.is_level(arm.mat):  # a level hand's bar reaches out sideways at the object's height
+    levelled = placing.is_level(arm.mat)  # carried by a level side pinch (`_goes_in_level`)
+    if levelled:  # a level hand's bar reaches out sideways at the object's height
         radius = max(radius, HAND_HALF_LENGTH)
     ignore = arm.bodies | w.bodies(obj)
     # carry high enough to clear whatever lies between here and anywhere on the target
@@ -268,18 +268,18 @@ def _place(w: World, obj: str, target: str) -> Iterator[Action]:
     travel = max(grip[2], place.grip[2] + ABOVE_PLACE, clear - hang + CARRY_CLEARANCE)
     # only what lies between here and the top of the way in matters: a searched way, or a level
     # hand's way in from the side (its turn on the way rises on a path the probe checks)
-    if place.path or (place.side is not None and placing.is_level(arm.mat)):
+    if place.path or (place.side is not None and levelled):
         top = place.path[0][0] if place.path else place.way_in(0.0)[1]
         between = w.highest_between(grip[:2], top[:2], radius, ignore, step=MAP_STEP)
         travel = max(grip[2], top[2], (between if between is not None else grip[2]) - hang + CARRY_CLEARANCE)
     yaw = place.orientation
     way = place.way_in(travel)
-    yield from rise_to(w.arm, travel, _carried(arm), CLOSE)
+    yield from rise_to(w.arm, travel, arm.mat if levelled else arm.yaw, CLOSE)  # the hand kept as it is
     above = way[0]
     # a level hand turning a long way to a way in from the side turns in legs (OSC strays),
     # straight to the start of the way in
     turned = False
-    if placing.is_level(arm.mat) and place.side is not None and not place.path:
+    if levelled and place.side is not None and not place.path:
         turned = yield from _turning(w, obj, way[1], as_matrix(yaw))
     if not turned:
         yield from _above(w, above, yaw, target)

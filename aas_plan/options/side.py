@@ -25,6 +25,7 @@ from aas_plan.options.control import (
     move,
     rise_to,
     set_opening,
+    wrap,
 )
 from aas_plan.options.geometry import HALF_OPEN, HAND_ABOVE_SITE, bite, geom_points
 from aas_plan.options.grasping import APPROACH, ARM_CLEARANCE, MIN_BITE
@@ -106,13 +107,14 @@ def _turns(band: np.ndarray, away: float, own: bool = True) -> np.ndarray:
     flat = band[:, :2] - band[:, :2].mean(0)
     _, spread, axes = np.linalg.svd(flat, full_matrices=False)
     if len(spread) == 2 and spread[1] * ELONGATED < spread[0]:
-        own = np.array([float(np.arctan2(v[1], v[0])) + k * np.pi for v in axes for k in (0, 1)]) - away
-        return np.concatenate([_nearest_first(own), _nearest_first(turns)])
+        square = np.array([float(np.arctan2(v[1], v[0])) + k * np.pi for v in axes for k in (0, 1)]) - away
+        return np.concatenate([_nearest_first(square), _nearest_first(turns)])
     return _nearest_first(turns)
 
 
 def _nearest_first(turns: np.ndarray) -> np.ndarray:
-    wrapped = (turns + np.pi) % (2 * np.pi) - np.pi
+    """``turns`` wrapped, the smallest first (ties in their order)."""
+    wrapped = wrap(turns)
     out: np.ndarray = wrapped[np.argsort(np.abs(wrapped), kind="stable")]
     return out
 
